@@ -1,0 +1,106 @@
+"""An assemblage: a weighted sum of motor schemas, plus the effects it requests when it starts.
+
+``V = sum_i g_i V_i`` (MissionLab's cooperative combination: no normalisation). The agent's
+controller clips ``|V|`` to 1 and scales it by the agent's ``max_speed``. Members whose gain is 0
+are dropped when the assemblage is built, so they cost nothing per tick.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Annotated, Any
+
+from ethogram.assemblages.base import SchemaFn, Vector
+from ethogram.sim.params import NonNegative, Params, Ref, param
+from ethogram.sim.percept import Percept
+
+__all__ = ["Assemblage", "Effects", "effect_requests"]
+
+
+class Effects(Params):
+    """Effects any assemblage can carry; each fires once, on the tick the assemblage starts."""
+
+    detonate: NonNegative | None = param(
+        None,
+        "blow up: destroy every other agent whose surface is within this radius of the agent's "
+        "centre, and the agent itself",
+        unit="m",
+    )
+    end_scenario: bool = param(False, "end the scenario (the run) after this tick")
+    end_agent: bool = param(False, "the agent stops for good: it no longer acts")
+    pickup: Annotated[str | None, Ref("class")] = param(
+        None, "pick up the nearest free object of this class within pickup_reach"
+    )
+    pickup_reach: NonNegative = param(
+        1.0, "how far from its centre the agent can pick up", unit="m"
+    )
+    drop: bool = param(False, "put down what the agent carries (delivered if near its target)")
+
+
+def effect_requests(fx: Effects, label: str) -> tuple[tuple[str, dict[str, Any]], ...]:
+    """The world effect requests an :class:`Effects` block stands for, in the order applied."""
+    out: list[tuple[str, dict[str, Any]]] = []
+    if fx.pickup is not None:
+        out.append(("pickup", {"kind": fx.pickup, "reach": fx.pickup_reach}))
+    if fx.drop:
+        out.append(("drop", {}))
+    if fx.end_scenario:
+        out.append(("end_scenario", {"reason": f"{label} ended the scenario"}))
+    if fx.detonate is not None:
+        out.append(("detonate", {"radius": fx.detonate}))
+    elif fx.end_agent:
+        out.append(("end_agent", {}))
+    return tuple(out)
+
+
+class Assemblage:
+    """A named weighted sum of motor schemas.
+
+    ``members`` are ``(label, schema function, gain)``; ``effects`` are world effect requests
+    ``(effect, params)`` made when the assemblage starts (see :meth:`enter`).
+    """
+
+    __slots__ = ("_pairs", "effects", "labels", "name")
+
+    def __init__(
+        self,
+        name: str,
+        members: Sequence[tuple[str, SchemaFn, float]],
+        effects: Sequence[tuple[str, dict[str, Any]]] = (),
+    ) -> None:
+        self.name = name
+        kept = [(label, fn, g) for label, fn, g in members if g != 0.0]
+        self.labels = tuple(label for label, _, _ in kept)
+        self._pairs = tuple((fn, g) for _, fn, g in kept)
+        self.effects = tuple(effects)
+
+    def enter(self, p: Percept) -> None:
+        """Start running: request this assemblage's effects from the world."""
+        for effect, params in self.effects:
+            p.request(effect, **params)
+
+    def act(self, p: Percept) -> Vector:
+        """The summed vector ``sum_i g_i V_i(p)`` (unitless: 1 is full speed)."""
+        vx = vy = 0.0
+        for fn, g in self._pairs:
+            x, y = fn(p)
+            vx += g * x
+            vy += g * y
+        return (vx, vy)
+
+    __call__ = act
+
+    def components(self, p: Percept) -> list[tuple[str, float, float]]:
+        """Each member's weighted vector ``(label, x, y)``, for inspection and recordings."""
+        out = []
+        for label, (fn, g) in zip(self.labels, self._pairs, strict=True):
+            x, y = fn(p)
+            out.append((label, g * x, g * y))
+        return out
+
+    @property
+    def finished(self) -> bool:
+        return False
+
+    def __repr__(self) -> str:
+        return f"Assemblage({self.name!r}, members={list(self.labels)})"

@@ -1,0 +1,5 @@
+import sys
+
+from ethogram.cli import main
+
+sys.exit(main())

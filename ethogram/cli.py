@@ -1,0 +1,241 @@
+"""The ``ethogram`` command: a thin layer over :mod:`ethogram.api`.
+
+Exit codes: 0 success; 2 bad input (a mission that does not validate, a bad flag, an override
+that does not fit); 1 an internal fault (one line; ``--debug`` shows the traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from ethogram import __version__
+
+__all__ = ["main"]
+
+EXIT_OK, EXIT_FAULT, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(Exception):
+    """A bad flag value caught after parsing (exit code 2)."""
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, found '{text}'") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, found {v}")
+    return v
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, found '{text}'") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a seed >= 0, found {v}")
+    return v
+
+
+def _override(text: str) -> str:
+    if "=" not in text or text.startswith("="):
+        raise argparse.ArgumentTypeError(
+            f"expected KEY=VALUE (e.g. world.obstacles.field.coverage=0.15), found '{text}'"
+        )
+    return text
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    p = _Parser(
+        prog="ethogram",
+        description="Behaviour-based robot missions: validate, run and draw YAML missions of "
+        "motor-schema assemblages and perceptual triggers.",
+        epilog="A mission is a file path or the name of a bundled mission "
+        "(intercept, patrol, forage). Run 'ethogram COMMAND --help' for a command's options.",
+        parents=[common],
+    )
+    p.add_argument("--version", action="version", version=f"ethogram {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    v = sub.add_parser(
+        "validate",
+        parents=[common],
+        help="check mission files",
+        description="Check mission files; print every problem as "
+        "file:line:col: error: path: message.",
+    )
+    v.add_argument("missions", nargs="+", metavar="FILE_OR_NAME")
+    v.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        type=_override,
+        metavar="KEY=VALUE",
+        help="override a value by its dotted path (repeatable)",
+    )
+    v.set_defaults(func=cmd_validate)
+
+    r = sub.add_parser(
+        "run",
+        parents=[common],
+        help="run a mission's FSAs as drawn",
+        description="Run every agent's FSA as drawn and summarise the run.",
+    )
+    r.add_argument("mission", metavar="FILE_OR_NAME")
+    r.add_argument(
+        "--seed", type=_seed, default=None, help="the run's seed (default: the mission's seed)"
+    )
+    r.add_argument(
+        "--ticks",
+        type=_positive_int,
+        default=None,
+        help="tick limit (default: the mission's ticks)",
+    )
+    r.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        type=_override,
+        metavar="KEY=VALUE",
+        help="override a value by its dotted path (repeatable)",
+    )
+    r.add_argument("--json", action="store_true", help="print one JSON object instead")
+    r.set_defaults(func=cmd_run)
+
+    g = sub.add_parser(
+        "graph",
+        parents=[common],
+        help="print the FSAs as diagrams",
+        description="Print each FSA as a Mermaid or Graphviz DOT diagram.",
+    )
+    g.add_argument("mission", metavar="FILE_OR_NAME")
+    g.add_argument("--format", choices=["mermaid", "dot"], default="mermaid")
+    g.add_argument("--fsa", default=None, help="only this FSA")
+    g.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        type=_override,
+        metavar="KEY=VALUE",
+        help="override a value by its dotted path (repeatable)",
+    )
+    g.set_defaults(func=cmd_graph)
+    return p
+
+
+def _load(name: str, overrides: Sequence[str]):  # type: ignore[no-untyped-def]
+    from ethogram.api import load
+
+    return load(name, overrides)
+
+
+def _print_warnings(m: Any) -> None:
+    for w in m.warnings:
+        print(w, file=sys.stderr)
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from ethogram.missions.errors import MissionError
+    from ethogram.report import mission_summary
+
+    bad = 0
+    for name in args.missions:
+        try:
+            m = _load(name, args.overrides)
+        except MissionError as e:
+            bad += 1
+            print(e, file=sys.stderr)
+            n = len(e.errors)
+            print(f"{name}: {n} error{'s' if n != 1 else ''}", file=sys.stderr)
+            continue
+        _print_warnings(m)
+        print(f"{m.path}: ok, {mission_summary(m)}")
+    if bad and len(args.missions) > 1:
+        print(f"{bad} of {len(args.missions)} missions have errors", file=sys.stderr)
+    return EXIT_USAGE if bad else EXIT_OK
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from ethogram.api import run
+    from ethogram.report import run_summary
+
+    m = _load(args.mission, args.overrides)
+    _print_warnings(m)
+    result = run(m, seed=args.seed, ticks=args.ticks)
+    if args.json:
+        print(json.dumps(result.as_dict()))
+    else:
+        print(run_summary(result, m.model.world.dt))
+    return EXIT_OK
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    from ethogram.missions.graph import to_dot, to_mermaid
+    from ethogram.sim.registry import did_you_mean
+
+    m = _load(args.mission, args.overrides)
+    if args.fsa is not None and args.fsa not in m.model.fsa:
+        names = list(m.model.fsa)
+        raise UsageError(
+            f"--fsa: the mission has no FSA '{args.fsa}'{did_you_mean(args.fsa, names)}"
+            f" (FSAs: {', '.join(names)})"
+        )
+    out = to_mermaid(m.model, args.fsa) if args.format == "mermaid" else to_dot(m.model, args.fsa)
+    sys.stdout.write(out)
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``ethogram`` command; returns the exit code."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    from ethogram.missions.errors import MissionError
+
+    try:
+        return func(args)
+    except MissionError as e:
+        print(e, file=sys.stderr)
+        return EXIT_USAGE
+    except UsageError as e:
+        print(f"ethogram {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("ethogram: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+    except Exception as e:  # an internal fault: one line, the traceback on request
+        if args.debug:
+            traceback.print_exc()
+        else:
+            msg = str(e).splitlines()[0] if str(e) else ""
+            print(
+                f"ethogram: internal error: {type(e).__name__}"
+                f"{': ' + msg if msg else ''} (run again with --debug for the traceback)",
+                file=sys.stderr,
+            )
+        return EXIT_FAULT
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,145 @@
+"""The FSA coordinator: runs an agent's automaton as drawn.
+
+Semantics (MissionLab's, without its one-cycle lag):
+
+- Each tick, the active state's transitions are checked in rule order; the first whose guard
+  holds fires, and the state it leads to runs *this* tick. At most one transition per tick and FSA
+  level, so a one-shot state (PickUp) always runs once.
+- Only the active state's triggers and assemblage are computed (demand-driven). When a state's
+  guards include a stateful trigger (a timer or a filter), all its guards are evaluated every tick
+  so that trigger sees each tick; otherwise evaluation stops at the first true guard.
+- Entering a state resets its stateful triggers ("Wait 5 s" counts from the entry) and fires its
+  assemblage's effects.
+- A state may run a sub-FSA: the parent's transitions are checked first, then the sub-FSA's.
+  The guard ``DONE`` is true once the sub-FSA is in a final state.
+- The FSA has finished when it is in a final state; the state's assemblage (Stop by default) goes
+  on running.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+from ethogram.assemblages import Vector
+from ethogram.sim.percept import Percept
+from ethogram.triggers import Trigger
+
+__all__ = ["FSA", "Behaviour", "State", "SubDone", "Transition"]
+
+
+class Behaviour(Protocol):
+    """What a state (or a Q coordinator's action) runs: an assemblage or a sub-FSA."""
+
+    name: str
+
+    def enter(self, p: Percept) -> None: ...
+
+    def act(self, p: Percept) -> Vector: ...
+
+    @property
+    def finished(self) -> bool: ...
+
+
+#: A logged transition: (tick, from state path, to state path, guard label).
+Transition = tuple[int, str, str, str]
+
+
+class State:
+    """One state of a built FSA."""
+
+    __slots__ = ("behaviour", "eval_all", "final", "name", "resets", "transitions")
+
+    def __init__(self, name: str, behaviour: Behaviour, final: bool) -> None:
+        self.name = name
+        self.behaviour = behaviour
+        self.final = final
+        self.transitions: tuple[tuple[Trigger, State, str], ...] = ()
+        self.eval_all = False
+        self.resets: tuple[Trigger, ...] = ()
+
+    def set_transitions(self, transitions: Sequence[tuple[Trigger, State, str]]) -> None:
+        self.transitions = tuple(transitions)
+        stateful = tuple(g for g, _, _ in self.transitions if g.stateful)
+        self.eval_all = bool(stateful)
+        self.resets = stateful
+
+    def __repr__(self) -> str:
+        return f"State({self.name!r})"
+
+
+class FSA:
+    """A built FSA for one agent (itself a :class:`Behaviour`, so it can be a sub-FSA)."""
+
+    __slots__ = ("current", "log", "name", "prefix", "start", "states")
+
+    def __init__(self, name: str, prefix: str, log: list[Transition]) -> None:
+        self.name = name
+        self.prefix = prefix
+        self.log = log
+        self.states: dict[str, State] = {}
+        self.start: State | None = None
+        self.current: State | None = None
+
+    def enter(self, p: Percept) -> None:
+        """Start (or restart) at the start state."""
+        assert self.start is not None
+        self._go(self.start, p)
+
+    def _go(self, st: State, p: Percept) -> None:
+        self.current = st
+        for t in st.resets:
+            t.reset(p)
+        st.behaviour.enter(p)
+
+    def act(self, p: Percept) -> Vector:
+        st = self.current
+        assert st is not None
+        if st.transitions:
+            fired: tuple[State, str] | None = None
+            if st.eval_all:
+                for guard, target, label in st.transitions:
+                    if guard(p) and fired is None:
+                        fired = (target, label)
+            else:
+                for guard, target, label in st.transitions:
+                    if guard(p):
+                        fired = (target, label)
+                        break
+            if fired is not None:
+                target, label = fired
+                self.log.append((p.tick, self.prefix + st.name, self.prefix + target.name, label))
+                self._go(target, p)
+                st = target
+        return st.behaviour.act(p)
+
+    @property
+    def finished(self) -> bool:
+        return self.current is not None and self.current.final
+
+    @property
+    def state_path(self) -> str:
+        """The active state, with the sub-FSA's state after a slash: ``FORAGE/WANDER``."""
+        st = self.current
+        if st is None:
+            return ""
+        sub = st.behaviour
+        if isinstance(sub, FSA) and sub.current is not None:
+            return sub.state_path
+        return self.prefix + st.name
+
+    def __repr__(self) -> str:
+        return f"FSA({self.name!r}, state={self.state_path!r})"
+
+
+class SubDone(Trigger):
+    """The ``DONE`` guard: true when ``fsa`` (a state's sub-FSA) is in a final state."""
+
+    __slots__ = ("fsa",)
+
+    def __init__(self, fsa: FSA) -> None:
+        super().__init__()
+        self.fsa = fsa
+
+    def evaluate(self, p: Percept) -> bool:
+        return self.fsa.finished

@@ -1,0 +1,120 @@
+"""Finding and loading missions: a file path or the name of a bundled mission.
+
+``load("intercept")`` finds the packaged ``missions/intercept.yaml``; ``load("my.yaml")`` reads a
+file. Overrides (``--set KEY=VALUE``) are applied before validation, so they are checked like
+the file itself. A mission that does not validate raises :class:`MissionError` with every problem.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ethogram.missions.check import check
+from ethogram.missions.errors import (
+    Diagnostic,
+    MissionError,
+    MissionNotFound,
+    MissionSchemaError,
+    Origin,
+)
+from ethogram.missions.source import Source, apply_override, load_file, load_text
+from ethogram.sim.registry import did_you_mean
+
+__all__ = ["Mission", "bundled", "bundled_path", "load", "load_source", "loads", "resolve"]
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A validated mission: its model (see :mod:`ethogram.missions.model`), where it came from,
+    the overrides applied and any warnings."""
+
+    model: Any
+    source: Source
+    path: str
+    overrides: tuple[str, ...] = ()
+    warnings: tuple[Diagnostic, ...] = field(default=())
+
+    @property
+    def name(self) -> str:
+        return str(self.model.mission)
+
+    def replace(self, overrides: Iterable[str]) -> Mission:
+        """This mission with more overrides applied (re-validated)."""
+        return load_source(_reparse(self), self.path, (*self.overrides, *overrides))
+
+
+def _reparse(m: Mission) -> Source:
+    import copy
+
+    return Source(
+        m.source.file, copy.deepcopy(m.source.data), dict(m.source.values), dict(m.source.keys)
+    )
+
+
+def bundled() -> list[str]:
+    """Names of the missions shipped with ethogram."""
+    root = resources.files("ethogram.missions")
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".yaml"))
+
+
+def bundled_path(name: str) -> Path | None:
+    root = resources.files("ethogram.missions")
+    p = root / f"{name}.yaml"
+    return Path(str(p)) if p.is_file() else None
+
+
+def resolve(name_or_path: str | Path) -> Path:
+    """The file for a path or a bundled mission's name; raises :class:`MissionNotFound`."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    if (
+        isinstance(name_or_path, str)
+        and "/" not in name_or_path
+        and not name_or_path.endswith((".yaml", ".yml"))
+    ):
+        b = bundled_path(name_or_path)
+        if b is not None:
+            return b
+    names = bundled()
+    hint = did_you_mean(str(name_or_path), names) if not p.suffix else ""
+    if p.exists():
+        msg = f"'{name_or_path}' is not a file"
+    else:
+        msg = (
+            f"no such file, and no bundled mission called '{name_or_path}'{hint} "
+            f"(bundled: {', '.join(names)})"
+        )
+    raise MissionNotFound([Diagnostic(Origin(str(name_or_path), 0, 0), (), msg, code="io")])
+
+
+def load_source(src: Source, path: str, overrides: Iterable[str] = ()) -> Mission:
+    """Apply overrides to a parsed document and validate it."""
+    overrides = tuple(overrides)
+    problems: list[Diagnostic] = []
+    for o in overrides:
+        try:
+            apply_override(src, o)
+        except MissionError as e:
+            problems += e.diagnostics
+    if problems:
+        raise MissionError(problems)
+    model, diags = check(src)
+    if model is None:
+        raise MissionSchemaError(diags)
+    return Mission(model, src, path, overrides, tuple(d for d in diags if d.severity == "warning"))
+
+
+def load(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Mission:
+    """Load and validate a mission file or a bundled mission by name."""
+    path = resolve(name_or_path)
+    return load_source(load_file(path), str(path), overrides)
+
+
+def loads(text: str, name: str = "<string>", overrides: Iterable[str] = ()) -> Mission:
+    """Load and validate a mission from YAML text."""
+    return load_source(load_text(text, name), name, overrides)

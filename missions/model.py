@@ -1,0 +1,343 @@
+"""The mission file format as pydantic models: one model validates files and emits the JSON Schema.
+
+The reference for users is docs/missions.md; this module is its source of truth. Library
+entries (triggers, assemblages, motor schemas) enter the model as discriminated unions on their
+``use`` key, generated from the registries, so a plugin's entries are validated and described
+exactly like the built-ins. :func:`mission_model` builds (and caches) the model for the current
+registries.
+
+Units: metres, seconds, metres per second; angles in degrees.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Annotated, Any, Literal, Union
+
+from ethogram.assemblages import ASSEMBLAGES, SCHEMAS, Effects
+from ethogram.sim.params import (
+    Fraction,
+    Location,
+    Name,
+    NonNegative,
+    Positive,
+    Real,
+    Ref,
+    Vec2,
+    param,
+)
+from ethogram.triggers import TRIGGERS
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    WithJsonSchema,
+    create_model,
+    field_validator,
+    model_validator,
+)
+
+__all__ = [
+    "GUARD_SCHEMA",
+    "AgentModel",
+    "FSAModel",
+    "MissionBase",
+    "StateModel",
+    "WorldModel",
+    "mission_model",
+]
+
+
+class Strict(BaseModel):
+    """Unknown keys are errors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+# -- world ---------------------------------------------------------------------------------------
+class SensorModel(Strict):
+    """A range sensor for other agents and objects."""
+
+    range: Positive = param(50.0, "detection radius", unit="m")
+    noise: NonNegative = param(0.0, "standard deviation of the noise on sensed positions", unit="m")
+    dropout: Fraction = param(0.0, "probability per tick and target of missing it")
+    ghost: Fraction = param(
+        0.0, "probability per tick and missed target of a false reading within range"
+    )
+    track: int = param(5, "detections kept to estimate a target's velocity", ge=1, strict=True)
+
+
+class AgentModel(Strict):
+    """An agent: a circular robot driven by its FSA."""
+
+    class_: Name | None = param(
+        None, "the agent's class, as others sense it (default: its name)", alias="class"
+    )
+    radius: Positive = param(0.5, "body radius", unit="m")
+    max_speed: Positive = param(1.0, "top speed; schema magnitude 1 is this speed", unit="m/s")
+    start: Vec2 = param(..., "start position [x, y]", unit="m")
+    heading: Real = param(0.0, "start heading, counter-clockwise from +x", unit="deg")
+    mass: Positive = param(1.0, "body mass", unit="kg")
+    traction: Positive = param(
+        50.0, "the drive's maximum force (acceleration = traction/mass)", unit="N"
+    )
+    sensor: SensorModel | None = param(None, "range sensor (none: the agent senses nothing)")
+    fsa: Annotated[Name, Ref("fsa")] = param(..., "the FSA the agent runs (a key of fsa)")
+
+
+class FieldModel(Strict):
+    """An obstacle field: random non-overlapping discs filling a share of a box."""
+
+    region: tuple[Vec2, Vec2] = param(..., "the box [[x0, y0], [x1, y1]] the discs fill", unit="m")
+    coverage: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0, le=0.6)] = param(
+        ..., "share of the region's area covered (0 to 0.6)"
+    )
+    radius: tuple[Positive, Positive] = param((0.5, 1.5), "disc radii [min, max]", unit="m")
+    gap: NonNegative = param(0.0, "smallest free gap between discs", unit="m")
+    seed: int | None = param(None, "fix the field whatever the run's seed", strict=True)
+
+    @field_validator("region")
+    @classmethod
+    def _box(cls, v: tuple[Vec2, Vec2]) -> tuple[Vec2, Vec2]:
+        (x0, y0), (x1, y1) = v
+        if not (x0 < x1 and y0 < y1):
+            raise ValueError("expected [[x0, y0], [x1, y1]] with x0 < x1 and y0 < y1")
+        return v
+
+    @field_validator("radius")
+    @classmethod
+    def _radii(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if v[0] > v[1]:
+            raise ValueError("expected [min, max] with min <= max")
+        return v
+
+
+class DiscModel(Strict):
+    at: Vec2 = param(..., "centre", unit="m")
+    radius: Positive = param(..., "radius", unit="m")
+
+
+class ObstaclesModel(Strict):
+    """Static obstacles."""
+
+    field: FieldModel | None = param(None, "a coverage field (MissionLab's fill_region)")
+    discs: list[DiscModel] = param([], "explicit discs")
+    polygons: list[Annotated[list[Vec2], Field(min_length=3)]] = param(
+        [], "explicit polygons, each a list of at least 3 vertices (convex or not)", unit="m"
+    )
+
+
+class RoadModel(Strict):
+    """A road: a polyline in its direction of travel, and a width."""
+
+    points: Annotated[list[Vec2], Field(min_length=2)] = param(..., "centreline", unit="m")
+    width: Positive = param(4.0, "full width", unit="m")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _points_only(cls, v: Any) -> Any:
+        return {"points": v} if isinstance(v, list) else v
+
+
+class ObjectsModel(Strict):
+    """A group of objects agents can sense, pick up and deliver."""
+
+    class_: Name = param(..., "the objects' class", alias="class")
+    at: list[Vec2] | None = param(None, "explicit positions", unit="m")
+    count: int | None = param(None, "how many to scatter at random in region", ge=1, strict=True)
+    region: tuple[Vec2, Vec2] | None = param(None, "the box to scatter them in", unit="m")
+    radius: Positive = param(0.3, "size", unit="m")
+    deliver_to: Location | None = param(None, "where they count as delivered when dropped")
+    deliver_radius: Positive = param(2.0, "how close to deliver_to", unit="m")
+
+    @model_validator(mode="after")
+    def _placement(self) -> ObjectsModel:
+        if (self.at is None) == (self.count is None):
+            raise ValueError("give either 'at' (positions) or 'count' with 'region'")
+        if self.count is not None and self.region is None:
+            raise ValueError("'count' needs a 'region' to scatter the objects in")
+        return self
+
+
+class WorldModel(Strict):
+    """The world the agents live in."""
+
+    size: tuple[Positive, Positive] = param(
+        ..., "width and height; the world is [0, w] x [0, h]", unit="m"
+    )
+    dt: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)] = param(
+        0.1, "seconds per tick", unit="s"
+    )
+    substeps: int = param(1, "physics sub-steps per tick", ge=1, le=100, strict=True)
+    walls: bool = param(True, "solid walls along the world's edges")
+    obstacles: ObstaclesModel = param(ObstaclesModel(), "static obstacles")
+    roads: dict[Name, RoadModel] = param({}, "named roads")
+    places: dict[Name, Vec2] = param({}, "named positions", unit="m")
+    objects: dict[Name, ObjectsModel] = param({}, "named groups of objects")
+
+
+# -- FSA -----------------------------------------------------------------------------------------
+#: JSON Schema of a guard: a trigger expression string, or not / and / or of guards (nested
+#: guards are described loosely; the loader checks them fully).
+GUARD_SCHEMA: dict[str, Any] = {
+    "description": "a trigger name, an expression such as 'NEAR and not CAN_INTERCEPT', "
+    "or {not: guard}, {and: [guards]}, {or: [guards]}",
+    "anyOf": [
+        {"type": "string", "minLength": 1},
+        {
+            "type": "object",
+            "properties": {"not": {}},
+            "required": ["not"],
+            "additionalProperties": False,
+        },
+        {
+            "type": "object",
+            "properties": {"and": {"type": "array", "minItems": 1}},
+            "required": ["and"],
+            "additionalProperties": False,
+        },
+        {
+            "type": "object",
+            "properties": {"or": {"type": "array", "minItems": 1}},
+            "required": ["or"],
+            "additionalProperties": False,
+        },
+    ],
+}
+_GUARD_JSON = GUARD_SCHEMA
+#: Guards are parsed (with positions inside expression strings) by ethogram.missions.guards.
+Guard = Annotated[Any, WithJsonSchema(_GUARD_JSON)]
+
+
+class TransitionModel(Strict):
+    """One rule: when the guard holds, go to the target state."""
+
+    if_: Guard = param(..., "the guard (see GUARD_SCHEMA)", alias="if")
+    to: Name = param(..., "the state to go to")
+
+
+class StateModel(Strict):
+    """A state: what it runs and its ordered transitions (the first true one wins)."""
+
+    run: Name | None = param(None, "an assemblage or an FSA (a sub-FSA) to run (default: Stop)")
+    go: list[TransitionModel] = param([], "transitions, checked in order each tick")
+    final: bool = param(False, "a final state: the FSA has finished when it gets here")
+
+
+class FSAModel(Strict):
+    """A finite-state automaton of assemblages."""
+
+    start: Name = param(..., "the start state")
+    states: Annotated[dict[Name, StateModel], Field(min_length=1)] = param(..., "the states")
+
+
+class EndModel(Strict):
+    """Conditions that end a run as completed (any one suffices)."""
+
+    destroyed: list[Name] = param([], "every one of these agents has been destroyed")
+    delivered: int | Literal["all"] | None = param(
+        None, "this many objects (or all) have been delivered"
+    )
+
+
+class MissionBase(Strict):
+    """Keys of a mission file other than the library-dependent ones."""
+
+    mission: Name = param(..., "the mission's name")
+    description: str = param("", "what the mission is about")
+    ticks: int = param(1000, "tick limit of a run", ge=1, strict=True)
+    seed: int = param(0, "default seed of a run (--seed overrides it)", strict=True)
+    world: WorldModel = param(..., "the world")
+    agents: Annotated[dict[Name, AgentModel], Field(min_length=1)] = param(..., "the agents")
+    fsa: Annotated[dict[Name, FSAModel], Field(min_length=1)] = param(..., "named FSAs")
+    end: EndModel | None = param(None, "extra conditions that complete a run")
+
+
+# -- library unions ------------------------------------------------------------------------------
+def _use_field(kind: str, name: str, summary: str) -> tuple[Any, Any]:
+    return (Literal[name], Field(..., description=f"{kind} {name}: {summary}"))
+
+
+def _tagged_union(models: dict[str, type[BaseModel]]) -> Any:
+    if not models:
+        return Any
+    return Union[tuple(Annotated[m, Tag(tag)] for tag, m in models.items())]  # noqa: UP007
+
+
+def _use_tag(v: Any) -> str | None:
+    if isinstance(v, dict):
+        u = v.get("use")
+        return u if isinstance(u, str) else None
+    return getattr(v, "use", None)
+
+
+def _assemblage_tag(v: Any) -> str | None:
+    if isinstance(v, dict):
+        if "use" in v:
+            u = v["use"]
+            return u if isinstance(u, str) else None
+        return "__custom__" if "schemas" in v else None
+    return getattr(v, "use", "__custom__")
+
+
+@functools.lru_cache(maxsize=8)
+def _mission_model(
+    key: tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]],
+) -> type[BaseModel]:
+    trig = {
+        name: create_model(
+            f"{name}Trigger",
+            __base__=kind.params,
+            __doc__=kind.summary,
+            use=_use_field("trigger", name, kind.summary),
+        )
+        for name, kind in TRIGGERS.items()
+    }
+    members = {
+        name: create_model(
+            f"{name}Member",
+            __base__=s.params,
+            __doc__=s.summary,
+            use=_use_field("motor schema", name, s.summary),
+            gain=(Real, param(1.0, "the member's weight in the sum")),
+        )
+        for name, s in SCHEMAS.items()
+    }
+    member_union = Annotated[_tagged_union(members), Discriminator(_use_tag)]
+    custom = create_model(
+        "CustomAssemblage",
+        __base__=Effects,
+        __doc__="An assemblage written out: an explicit weighted sum of motor schemas.",
+        schemas=(
+            Annotated[list[member_union], Field(min_length=1)],
+            param(..., "the members: each a motor schema with 'use', 'gain' and its parameters"),
+        ),
+    )
+    asm = {
+        name: create_model(
+            f"{name}Assemblage",
+            __base__=kind.params,
+            __doc__=kind.summary,
+            use=_use_field("assemblage", name, kind.summary),
+        )
+        for name, kind in ASSEMBLAGES.items()
+    }
+    asm["__custom__"] = custom
+    trigger_union = Annotated[_tagged_union(trig), Discriminator(_use_tag)]
+    asm_union = Annotated[_tagged_union(asm), Discriminator(_assemblage_tag)]
+    return create_model(
+        "Mission",
+        __base__=MissionBase,
+        __doc__="An ethogram mission file.",
+        triggers=(dict[Name, trigger_union], param({}, "named perceptual triggers")),
+        assemblages=(dict[Name, asm_union], param({}, "named behavioural assemblages")),
+    )
+
+
+def mission_model() -> type[BaseModel]:
+    """The pydantic model of a mission file for the entries registered now."""
+    return _mission_model(
+        (tuple(TRIGGERS.names()), tuple(ASSEMBLAGES.names()), tuple(SCHEMAS.names()))
+    )

@@ -1,0 +1,393 @@
+"""From a validated mission to a running world: build the world spec, each agent's triggers,
+assemblages and FSA, and run scenarios.
+
+:class:`Runtime` builds everything once per seed (the obstacle field, the pymunk space, one set
+of trigger and assemblage instances per agent) and runs any number of scenarios, each from a
+reset world, so a learning session pays for construction once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ethogram.assemblages import ASSEMBLAGES, Assemblage, Vector
+from ethogram.assemblages.library import build_custom
+from ethogram.missions.fsa import FSA, Behaviour, State, SubDone, Transition
+from ethogram.missions.guards import DONE, Name, Node, parse_guard, render
+from ethogram.missions.loader import Mission
+from ethogram.sim import rng
+from ethogram.sim.loop import Outcome, TickObserver, run_ticks
+from ethogram.sim.obstacles import Disc, Polygon
+from ethogram.sim.params import BuildContext
+from ethogram.sim.percept import Percept
+from ethogram.sim.roads import Road
+from ethogram.sim.world import (
+    AgentSpec,
+    FieldSpec,
+    ObjectSpec,
+    SensorSpec,
+    World,
+    WorldSpec,
+)
+from ethogram.triggers import TRIGGERS, All, Any_, Not, Trigger
+
+__all__ = ["AgentController", "AgentResult", "RunResult", "Runtime", "world_spec"]
+
+
+# -- the world ------------------------------------------------------------------------------------
+def world_spec(model: Any, seed: int, obstacle_reach: float = 5.0) -> WorldSpec:
+    """The :class:`WorldSpec` a mission model describes (angles to radians, objects placed)."""
+    w = model.world
+    places = {k: (float(v[0]), float(v[1])) for k, v in w.places.items()}
+    obstacles: list[Disc | Polygon] = [Disc(d.at[0], d.at[1], d.radius) for d in w.obstacles.discs]
+    obstacles += [
+        Polygon(tuple((float(x), float(y)) for x, y in ring)) for ring in w.obstacles.polygons
+    ]
+    fields = []
+    f = w.obstacles.field
+    if f is not None:
+        (x0, y0), (x1, y1) = f.region
+        fields.append(
+            FieldSpec("field", (x0, y0, x1, y1), f.coverage, tuple(f.radius), f.gap, f.seed)
+        )
+    objects = []
+    for gname, g in w.objects.items():
+        target = None
+        if g.deliver_to is not None:
+            target = places[g.deliver_to] if isinstance(g.deliver_to, str) else tuple(g.deliver_to)
+        if g.at is not None:
+            spots = [tuple(p) for p in g.at]
+        else:
+            spots = _scatter(
+                rng.stream(seed, "objects", gname), g.region, g.count, g.radius + 0.5, obstacles
+            )
+        for i, (x, y) in enumerate(spots):
+            objects.append(
+                ObjectSpec(
+                    f"{gname}.{i}",
+                    g.class_,
+                    (float(x), float(y)),
+                    g.radius,
+                    target,
+                    g.deliver_radius,
+                )
+            )
+    agents = []
+    for name, a in model.agents.items():
+        sensor = None
+        if a.sensor is not None:
+            s = a.sensor
+            sensor = SensorSpec(s.range, s.noise, s.dropout, s.ghost, s.track)
+        agents.append(
+            AgentSpec(
+                name,
+                a.class_ or name,
+                a.radius,
+                a.max_speed,
+                (float(a.start[0]), float(a.start[1])),
+                math.radians(a.heading),
+                a.mass,
+                a.traction,
+                sensor,
+            )
+        )
+    return WorldSpec(
+        size=(float(w.size[0]), float(w.size[1])),
+        dt=w.dt,
+        substeps=w.substeps,
+        walls=w.walls,
+        obstacles=tuple(obstacles),
+        fields=tuple(fields),
+        roads=tuple(
+            Road(k, tuple((float(x), float(y)) for x, y in r.points), r.width)
+            for k, r in w.roads.items()
+        ),
+        places=tuple(places.items()),
+        objects=tuple(objects),
+        agents=tuple(agents),
+        obstacle_reach=obstacle_reach,
+    )
+
+
+def _scatter(
+    r: Any, region: Any, count: int, clearance: float, obstacles: list[Disc | Polygon]
+) -> list[tuple[float, float]]:
+    """``count`` random points in ``region``, each ``clearance`` m clear of every obstacle."""
+    (x0, y0), (x1, y1) = region
+    out: list[tuple[float, float]] = []
+    for _ in range(count):
+        for _attempt in range(1000):
+            x, y = r.uniform(x0, x1), r.uniform(y0, y1)
+            if all(ob.nearest(x, y)[2] >= clearance for ob in obstacles):
+                break
+        out.append((x, y))
+    return out
+
+
+# -- agents ---------------------------------------------------------------------------------------
+class AgentController:
+    """Drives one agent: its behaviour (an FSA, or a Q coordinator) scaled to the agent's speed."""
+
+    __slots__ = ("assemblages", "behaviour", "log", "name", "started", "triggers")
+
+    def __init__(
+        self,
+        name: str,
+        behaviour: Behaviour,
+        log: list[Transition],
+        triggers: dict[str, Trigger],
+        assemblages: dict[str, Assemblage],
+    ) -> None:
+        self.name = name
+        self.behaviour = behaviour
+        self.log = log
+        self.triggers = triggers
+        self.assemblages = assemblages
+        self.started = False
+
+    def act(self, p: Percept) -> Vector:
+        if not self.started:
+            self.started = True
+            self.behaviour.enter(p)
+        vx, vy = self.behaviour.act(p)
+        ms = p.max_speed
+        return (vx * ms, vy * ms)
+
+    @property
+    def finished(self) -> bool:
+        return self.behaviour.finished
+
+    @property
+    def state(self) -> str:
+        """The active state's path (or the behaviour's name)."""
+        b = self.behaviour
+        return b.state_path if isinstance(b, FSA) else getattr(b, "state_path", b.name)
+
+    def reset(self) -> None:
+        self.started = False
+        self.log.clear()
+
+
+class _Builder:
+    """Builds one agent's triggers, assemblages and FSAs from the mission model."""
+
+    def __init__(
+        self, model: Any, agent: str, places: dict[str, tuple[float, float]], roads: dict[str, Road]
+    ) -> None:
+        self.model = model
+        self.agent = agent
+        self.places = places
+        self.roads = roads
+        self.log: list[Transition] = []
+        self.triggers = {name: self._trigger(name, d) for name, d in model.triggers.items()}
+        self.assemblages = {
+            name: self._assemblage(name, d) for name, d in model.assemblages.items()
+        }
+        self._stop: Assemblage | None = None
+
+    def ctx(self, *salt: str | int) -> BuildContext:
+        return BuildContext(self.agent, self.places, self.roads, rng.key(*salt))
+
+    def _trigger(self, name: str, decl: Any) -> Trigger:
+        return TRIGGERS.get(decl.use).make(decl, self.ctx("triggers", name))
+
+    def _assemblage(self, name: str, decl: Any) -> Assemblage:
+        def context(i: int) -> BuildContext:
+            return self.ctx("assemblages", name, i)
+
+        use = getattr(decl, "use", None)
+        if use is None:
+            return build_custom([(m.use, m, m.gain) for m in decl.schemas], decl, name, context)
+        return ASSEMBLAGES.get(use).build(decl, name, context)
+
+    def stop(self) -> Assemblage:
+        if self._stop is None:
+            self._stop = Assemblage("Stop", [])
+        return self._stop
+
+    def behaviour(self, run: str | None, prefix: str) -> Behaviour:
+        """What a state's ``run`` names: an assemblage, a fresh sub-FSA, or Stop."""
+        if run is None:
+            return self.stop()
+        if run in self.assemblages:
+            return self.assemblages[run]
+        return self.fsa(run, prefix)
+
+    def fsa(self, name: str, prefix: str = "") -> FSA:
+        spec = self.model.fsa[name]
+        fsa = FSA(name, prefix, self.log)
+        for sname, st in spec.states.items():
+            sub = f"{prefix}{sname}/"
+            fsa.states[sname] = State(sname, self.behaviour(st.run, sub), st.final)
+        for sname, st in spec.states.items():
+            state = fsa.states[sname]
+            transitions = []
+            for tr in st.go:
+                guard = parse_guard(tr.if_)
+                label = tr.if_ if isinstance(tr.if_, str) else render(guard)
+                transitions.append((self.guard(guard, state), fsa.states[tr.to], label))
+            state.set_transitions(transitions)
+        fsa.start = fsa.states[spec.start]
+        return fsa
+
+    def guard(self, node: Node, state: State) -> Trigger:
+        if isinstance(node, Name):
+            if node.name == DONE:
+                assert isinstance(state.behaviour, FSA)
+                return SubDone(state.behaviour)
+            return self.triggers[node.name]
+        items = [self.guard(n, state) for n in node.items]
+        if node.op == "not":
+            return Not(items[0])
+        return All(items) if node.op == "and" else Any_(items)
+
+    def controller(self, behaviour: Behaviour) -> AgentController:
+        return AgentController(self.agent, behaviour, self.log, self.triggers, self.assemblages)
+
+
+def obstacle_reach(model: Any) -> float:
+    """How far from an agent's centre anything in the mission looks for obstacles (m)."""
+    reach = 0.0
+    for decl in model.assemblages.values():
+        use = getattr(decl, "use", None)
+        if use is None:
+            from ethogram.assemblages import SCHEMAS
+
+            r = max(
+                (SCHEMAS.get(m.use).reach(m) for m in decl.schemas if m.gain != 0.0), default=0.0
+            )
+        else:
+            r = ASSEMBLAGES.get(use).reach(decl)
+        reach = max(reach, r)
+    radius = max(a.radius for a in model.agents.values())
+    return max(1.0, reach + radius)
+
+
+# -- results --------------------------------------------------------------------------------------
+@dataclass
+class AgentResult:
+    """One agent at the end of a run."""
+
+    name: str
+    final_state: str
+    alive: bool
+    active: bool
+    transitions: list[dict[str, Any]]
+    distance: float
+    position: tuple[float, float]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "final_state": self.final_state,
+            "alive": self.alive,
+            "active": self.active,
+            "transitions": self.transitions,
+            "distance": self.distance,
+            "position": list(self.position),
+        }
+
+
+@dataclass
+class RunResult:
+    """The result of one run of a mission (``ethogram run --json`` prints :meth:`as_dict`)."""
+
+    mission: str
+    seed: int
+    episode: int
+    ticks: int
+    outcome: str
+    reason: str
+    agents: dict[str, AgentResult]
+    events: list[dict[str, Any]] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "mission": self.mission,
+            "seed": self.seed,
+            "ticks": self.ticks,
+            "outcome": self.outcome,
+            "reason": self.reason,
+            "agents": {n: a.as_dict() for n, a in self.agents.items()},
+            "events": self.events,
+        }
+
+
+# -- the runtime ----------------------------------------------------------------------------------
+class Runtime:
+    """A mission built for one seed: a world and one controller per agent, ready to run."""
+
+    def __init__(self, mission: Mission, seed: int | None = None) -> None:
+        model = mission.model
+        self.mission = mission
+        self.seed = int(model.seed if seed is None else seed)
+        self.spec = world_spec(model, self.seed, obstacle_reach(model))
+        self.world = World(self.spec, self.seed)
+        places = dict(self.spec.places)
+        roads = {r.name: r for r in self.spec.roads}
+        self.builders = {name: _Builder(model, name, places, roads) for name in model.agents}
+        self.controllers = [
+            b.controller(b.fsa(model.agents[name].fsa)) for name, b in self.builders.items()
+        ]
+        self.end_when = _end_condition(model)
+
+    def controller(self, agent: str) -> AgentController:
+        return self.controllers[list(self.builders).index(agent)]
+
+    def run(
+        self, episode: int = 0, ticks: int | None = None, observer: TickObserver | None = None
+    ) -> RunResult:
+        """Run one scenario from the start positions; ``ticks`` defaults to the mission's."""
+        self.world.reset(episode)
+        for c in self.controllers:
+            c.reset()
+        limit = int(self.mission.model.ticks if ticks is None else ticks)
+        outcome = run_ticks(
+            self.world, self.controllers, limit, end_when=self.end_when, observer=observer
+        )
+        return self.result(outcome, episode)
+
+    def result(self, outcome: Outcome, episode: int = 0) -> RunResult:
+        agents = {}
+        for ag, c in zip(self.world.agents, self.controllers, strict=True):
+            agents[ag.name] = AgentResult(
+                name=ag.name,
+                final_state=c.state,
+                alive=ag.alive,
+                active=ag.active,
+                transitions=[{"tick": t, "from": a, "to": b, "trigger": g} for t, a, b, g in c.log],
+                distance=ag.percept.odometer,
+                position=(ag.x, ag.y),
+            )
+        return RunResult(
+            mission=self.mission.name,
+            seed=self.seed,
+            episode=episode,
+            ticks=outcome.ticks,
+            outcome=outcome.outcome,
+            reason=outcome.reason,
+            agents=agents,
+            events=[e.as_dict() for e in self.world.events],
+        )
+
+
+def _end_condition(model: Any) -> Callable[[World], str | None] | None:
+    end = model.end
+    if end is None:
+        return None
+    destroyed = list(end.destroyed)
+    delivered = end.delivered
+    total = sum(len(g.at) if g.at is not None else g.count for g in model.world.objects.values())
+
+    def check(world: World) -> str | None:
+        if destroyed and all(not world.agent(n).alive for n in destroyed):
+            return "destroyed: " + ", ".join(destroyed)
+        if delivered is not None:
+            need = total if delivered == "all" else delivered
+            if world.delivered >= need:
+                return f"delivered {world.delivered} of {total} objects"
+        return None
+
+    return check

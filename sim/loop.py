@@ -1,0 +1,99 @@
+"""The tick loop: sense, decide, act, apply effects, step physics.
+
+Per tick, in this order:
+
+1. :meth:`World.begin_tick` reads every agent's position once and updates the sensors.
+2. Every active agent, in file order, gets its Percept and its controller's command (m/s).
+3. Effects requested this tick (detonate, pick up, end the scenario...) are applied, in agent order.
+4. Observers see the tick (positions at the tick's start, the commands just given).
+5. Physics steps by ``dt``.
+
+The run stops after ``max_ticks`` ticks (``timeout``), when an effect ends the scenario
+(``ended``), or when every agent is finished or inactive or an end condition holds
+(``completed``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+from ethogram.sim.percept import Percept
+from ethogram.sim.world import World
+
+__all__ = ["Controller", "Outcome", "TickObserver", "run_ticks"]
+
+
+class Controller(Protocol):
+    """What drives one agent: a command for each Percept, and whether it has finished."""
+
+    finished: bool
+
+    def act(self, p: Percept) -> tuple[float, float]:
+        """The velocity command (m/s) for this tick."""
+        ...
+
+
+class TickObserver(Protocol):
+    def on_tick(self, world: World) -> None:
+        """Called once per tick after every agent acted and effects applied, before physics."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class Outcome:
+    """How a run ended: ``outcome`` is ``ended``, ``completed`` or ``timeout``; ``ticks`` the
+    number of ticks run; ``reason`` a short human sentence."""
+
+    outcome: str
+    ticks: int
+    reason: str
+
+
+def run_ticks(
+    world: World,
+    controllers: Sequence[Controller],
+    max_ticks: int,
+    *,
+    end_when: Callable[[World], str | None] | None = None,
+    observer: TickObserver | None = None,
+) -> Outcome:
+    """Run ``world`` with one controller per agent until it ends or ``max_ticks`` have passed."""
+    agents = world.agents
+    pairs = list(zip(agents, controllers, strict=True))
+    percept = world.percept
+    command = world.command
+    result: Outcome | None = None
+    while world.tick < max_ticks:
+        world.begin_tick()
+        requested = False
+        for ag, ctl in pairs:
+            if ag.active:
+                p = percept(ag.index)
+                vx, vy = ctl.act(p)
+                command(ag.index, vx, vy)
+                if p.outbox:
+                    requested = True
+        if requested:
+            world.apply_effects()
+        if observer is not None:
+            observer.on_tick(world)
+        world.step()
+        if world.ended is not None:
+            ev = world.ended
+            why = ev.details.get("reason") or "an effect ended the scenario"
+            result = Outcome("ended", world.tick, f"{ev.agent}: {why}")
+            break
+        if end_when is not None:
+            why = end_when(world)
+            if why:
+                result = Outcome("completed", world.tick, why)
+                break
+        if all(ctl.finished or not ag.active for ag, ctl in pairs):
+            result = Outcome("completed", world.tick, "every agent finished")
+            break
+    world.settle()
+    if result is None:
+        result = Outcome("timeout", world.tick, f"tick limit {max_ticks} reached")
+    return result

@@ -1,0 +1,255 @@
+"""The Percept: everything one agent knows at one tick.
+
+Motor schemas and perceptual triggers are functions of a :class:`Percept` and nothing else: they
+never see pymunk or the simulator's ground truth. What an agent knows:
+
+- its own pose and motion (proprioception, exact): position ``x, y`` (m), ``heading`` (rad, the
+  direction it last moved in, counter-clockwise from +x), velocity ``vx, vy`` (m/s), distance
+  travelled ``odometer`` (m), what it is ``carrying``;
+- what its range sensor reports this tick (:class:`Sensed`): other agents with noisy positions
+  and velocities estimated from their tracks, and objects (such as cans to forage);
+- the static obstacles near it (:meth:`Percept.obstacles`), from the world's grid index;
+- the map: named ``roads`` and ``places``;
+- the clock: ``tick`` (since the run started), sim time ``t`` (s), ``dt`` (s per tick).
+
+One Percept object per agent is reused and refreshed every tick; caches are cleared then.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ethogram.sim.obstacles import ObstacleIndex
+    from ethogram.sim.roads import Road
+
+__all__ = ["Percept", "Sensed"]
+
+
+class Sensed:
+    """One thing the sensor reports: an agent or an object, as seen this tick.
+
+    ``x, y`` is the sensed position (m, with the sensor's noise), ``distance`` its distance from the
+    observer's centre (m), ``radius`` its size (m), ``kind`` its class (``tank``, ``can``...).
+    ``velocity`` is estimated from the track (the change of sensed position over the last
+    ``track`` detections); it is ``None`` until two detections exist. Objects do not move: their
+    velocity is ``(0, 0)``.
+    """
+
+    __slots__ = (
+        "_vel",
+        "_vel_tick",
+        "detected",
+        "distance",
+        "is_agent",
+        "kind",
+        "name",
+        "radius",
+        "tick",
+        "track",
+        "x",
+        "y",
+    )
+
+    def __init__(self, name: str, kind: str, radius: float, is_agent: bool, track: int) -> None:
+        self.name = name
+        self.kind = kind
+        self.radius = radius
+        self.is_agent = is_agent
+        self.x = 0.0
+        self.y = 0.0
+        self.distance = math.inf
+        self.detected = False
+        self.tick = -1
+        self.track: deque[tuple[float, float, float]] = deque(maxlen=max(2, track + 1))
+        self._vel: tuple[float, float] | None = None
+        self._vel_tick = -2
+
+    @property
+    def velocity(self) -> tuple[float, float] | None:
+        """Estimated velocity (m/s) from the oldest and newest track samples, or ``None``."""
+        if not self.is_agent:
+            return (0.0, 0.0)
+        if self._vel_tick != self.tick:
+            tr = self.track
+            if len(tr) < 2:
+                self._vel = None
+            else:
+                t0, x0, y0 = tr[0]
+                t1, x1, y1 = tr[-1]
+                span = t1 - t0
+                self._vel = ((x1 - x0) / span, (y1 - y0) / span) if span > 0 else None
+            self._vel_tick = self.tick
+        return self._vel
+
+    def reset(self) -> None:
+        self.detected = False
+        self.distance = math.inf
+        self.tick = -1
+        self.track.clear()
+        self._vel_tick = -2
+
+    def __repr__(self) -> str:
+        return f"Sensed({self.name!r}, x={self.x:.3f}, y={self.y:.3f}, detected={self.detected})"
+
+
+class Percept:
+    """What one agent knows at one tick (see the module docstring)."""
+
+    __slots__ = (
+        "_body",
+        "_obstacles",
+        "_obstacles_tick",
+        "_sense_objects",
+        "_sensed_objects",
+        "agent",
+        "carrying",
+        "dt",
+        "heading",
+        "index",
+        "kind",
+        "max_speed",
+        "noise_key",
+        "obstacle_index",
+        "odometer",
+        "outbox",
+        "places",
+        "radius",
+        "roads",
+        "sensed",
+        "sensor_range",
+        "stamp",
+        "t",
+        "tick",
+        "x",
+        "y",
+    )
+
+    def __init__(
+        self,
+        *,
+        agent: str,
+        index: int,
+        kind: str,
+        radius: float,
+        max_speed: float,
+        dt: float,
+        noise_key: int,
+        sensor_range: float,
+        obstacle_index: ObstacleIndex,
+        roads: dict[str, Road],
+        places: dict[str, tuple[float, float]],
+        sense_objects: Any = None,
+    ) -> None:
+        self.agent = agent
+        self.index = index
+        self.kind = kind
+        self.radius = radius
+        self.max_speed = max_speed
+        self.dt = dt
+        self.noise_key = noise_key
+        self.sensor_range = sensor_range
+        self.obstacle_index = obstacle_index
+        self.roads = roads
+        self.places = places
+        self.tick = 0
+        #: A tick counter that never restarts (not even when the world resets): per-tick caches
+        #: key on it, so nothing computed in one scenario leaks into the next.
+        self.stamp = 0
+        self.t = 0.0
+        self.x = 0.0
+        self.y = 0.0
+        self.heading = 0.0
+        self.odometer = 0.0
+        self.carrying: tuple[str, str] | None = None
+        #: Sensed agents by name (persistent objects; ``detected`` says whether seen this tick).
+        self.sensed: dict[str, Sensed] = {}
+        #: Effects the running assemblage requests this tick, applied by the world after all act.
+        self.outbox: list[tuple[str, dict[str, Any]]] = []
+        self._body: Any = None
+        self._obstacles: list[tuple[float, float, float]] = []
+        self._obstacles_tick = -1
+        self._sensed_objects: dict[str, Sensed] | None = None
+        self._sense_objects = sense_objects
+
+    # -- own motion -------------------------------------------------------------------------
+    @property
+    def velocity(self) -> tuple[float, float]:
+        """Own velocity, m/s (measured from the body)."""
+        if self._body is None:
+            return (0.0, 0.0)
+        v = self._body.velocity
+        return (v.x, v.y)
+
+    # -- sensing ----------------------------------------------------------------------------
+    def lookup(self, name: str) -> Sensed | None:
+        """The agent or object called ``name`` if the sensor detects it this tick, else ``None``."""
+        s = self.sensed.get(name)
+        if s is not None:
+            return s if s.detected else None
+        s = self.objects().get(name)
+        return s
+
+    def closest(self, kind: str) -> Sensed | None:
+        """The nearest detected agent or object of class ``kind``, or ``None``."""
+        best: Sensed | None = None
+        for s in self.sensed.values():
+            if s.detected and s.kind == kind and (best is None or s.distance < best.distance):
+                best = s
+        for s in self.objects().values():
+            if s.kind == kind and (best is None or s.distance < best.distance):
+                best = s
+        return best
+
+    def agents(self) -> list[Sensed]:
+        """All agents detected this tick."""
+        return [s for s in self.sensed.values() if s.detected]
+
+    def objects(self) -> dict[str, Sensed]:
+        """Objects (not agents) detected this tick, by name. Computed on first use in a tick."""
+        objs = self._sensed_objects
+        if objs is None:
+            objs = self._sense_objects(self) if self._sense_objects is not None else {}
+            self._sensed_objects = objs
+        return objs
+
+    def obstacles(self) -> list[tuple[float, float, float]]:
+        """Nearest boundary points of the obstacles near the agent: ``(qx, qy, d)`` tuples.
+
+        ``d`` is the distance (m) from the agent's centre to the obstacle's boundary. The list holds
+        every obstacle within the world's obstacle reach (and possibly some farther ones); filter
+        by ``d``. Computed once per tick, on first use.
+        """
+        if self._obstacles_tick == self.stamp:
+            return self._obstacles
+        idx = self.obstacle_index
+        c = idx.cell_of(self.x, self.y)
+        px, py = self.x, self.y
+        hypot = math.hypot
+        out: list[tuple[float, float, float]] = []
+        for ox, oy, r in idx.discs[c]:
+            dx, dy = px - ox, py - oy
+            d = hypot(dx, dy)
+            if d > r:
+                s = r / d
+                out.append((ox + dx * s, oy + dy * s, d - r))
+            else:
+                out.append((px, py, 0.0))
+        for ob in idx.others[c]:
+            out.append(ob.nearest(px, py))
+        self._obstacles = out
+        self._obstacles_tick = self.stamp
+        return out
+
+    def request(self, effect: str, **params: Any) -> None:
+        """Ask the world for an effect (``detonate``, ``end_agent``, ``end_scenario``, ``pickup``,
+        ``drop``); the world applies requests after every agent has acted this tick."""
+        self.outbox.append((effect, params))
+
+    def __repr__(self) -> str:
+        return (
+            f"Percept({self.agent!r}, tick={self.tick}, x={self.x:.3f}, y={self.y:.3f}, "
+            f"heading={math.degrees(self.heading):.1f}deg)"
+        )

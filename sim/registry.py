@@ -1,0 +1,97 @@
+"""Named registries for library entries (motor schemas, triggers, assemblages).
+
+It sits in the bottom layer because both ``assemblages`` and ``triggers`` keep one, and neither
+may import the other. Gymnasium's registry is the model: entries by name, ``difflib``
+suggestions for misspelt names, one exception per failure, and clashes named with both sources.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Iterator
+from typing import Generic, TypeVar
+
+__all__ = ["Registry", "RegistryClash", "UnknownEntry", "did_you_mean", "suggest"]
+
+T = TypeVar("T")
+
+
+def suggest(name: str, options: Iterable[str], n: int = 3) -> list[str]:
+    """Close matches for ``name`` among ``options`` (case-insensitive, best first)."""
+    opts = list(options)
+    lower = {o.lower(): o for o in opts}
+    hits = difflib.get_close_matches(name.lower(), list(lower), n=n, cutoff=0.6)
+    return [lower[h] for h in hits]
+
+
+def did_you_mean(name: str, options: Iterable[str]) -> str:
+    """``"; did you mean 'X'?"`` for the closest option, or ``""``."""
+    hits = suggest(name, options, n=1)
+    return f"; did you mean '{hits[0]}'?" if hits else ""
+
+
+class UnknownEntry(KeyError):
+    """A name that no registry entry has."""
+
+    def __init__(self, kind: str, name: str, options: Iterable[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.options = sorted(options)
+        self.suggestions = suggest(name, self.options)
+        super().__init__(name)
+
+    def __str__(self) -> str:
+        hint = f"; did you mean '{self.suggestions[0]}'?" if self.suggestions else ""
+        return f"unknown {self.kind} '{self.name}'{hint}"
+
+
+class RegistryClash(ValueError):
+    """Two entries with the same name."""
+
+
+class Registry(Generic[T]):
+    """Entries of one kind by name, each with the source that registered it."""
+
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+        self._entries: dict[str, T] = {}
+        self._sources: dict[str, str] = {}
+
+    def register(self, name: str, entry: T, source: str = "ethogram") -> T:
+        """Add ``entry`` as ``name``; a second entry with the same name is an error naming both."""
+        if name in self._entries:
+            raise RegistryClash(
+                f"{self.kind} '{name}' from {source} clashes with '{name}' from "
+                f"{self._sources[name]}"
+            )
+        self._entries[name] = entry
+        self._sources[name] = source
+        return entry
+
+    def unregister(self, name: str) -> None:
+        self._entries.pop(name, None)
+        self._sources.pop(name, None)
+
+    def get(self, name: str) -> T:
+        try:
+            return self._entries[name]
+        except KeyError:
+            raise UnknownEntry(self.kind, name, self._entries) from None
+
+    def source(self, name: str) -> str:
+        return self._sources[name]
+
+    def names(self) -> list[str]:
+        return list(self._entries)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._entries
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def items(self) -> list[tuple[str, T]]:
+        return list(self._entries.items())

@@ -1,0 +1,624 @@
+"""The world: a pymunk space with agents, static obstacles, roads, places and objects.
+
+How agents move: each agent is a dynamic circle body (infinite moment, so it never spins) pulled
+by a kinematic *control body* through a ``PivotJoint`` with ``max_bias = 0`` and a bounded
+``max_force`` (the agent's traction). The command is the control body's velocity; the solver
+drags the agent after it with at most ``traction`` newtons, so contacts stay correct and nothing
+tunnels (setting a dynamic body's velocity between steps sinks it into walls; kinematic agents
+pass through them; see stack-notes, section 1.1).
+
+Determinism: fixed ``dt``; ``collision_slop`` set for metres; the solver mode pinned to
+``BASELINE``; static shapes added in a fixed order (walls, explicit obstacles, then each field's
+discs as generated from the seed); agents added in file order. The same spec and seed give the
+same run, bit for bit, in any process. :meth:`World.reset` removes the agents' bodies and adds
+fresh ones, so every scenario starts from the same physical state whatever ran before (a test
+checks this against a freshly built world).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import pymunk
+from ethogram.sim import rng
+from ethogram.sim.geometry import Point, clip_norm
+from ethogram.sim.obstacles import Disc, Obstacle, ObstacleIndex, Polygon, Segment, fill_region
+from ethogram.sim.percept import Percept, Sensed
+from ethogram.sim.roads import Road
+
+__all__ = [
+    "AgentSpec",
+    "AgentState",
+    "Event",
+    "FieldSpec",
+    "ObjectSpec",
+    "SensorSpec",
+    "World",
+    "WorldSpec",
+]
+
+#: Collision categories: agents and static obstacles.
+AGENT = 0b01
+OBSTACLE = 0b10
+
+
+@dataclass(frozen=True, slots=True)
+class SensorSpec:
+    """A range sensor for agents and objects.
+
+    - ``range`` (m, default 50): detection radius.
+    - ``noise`` (m, default 0): standard deviation of Gaussian noise on each sensed coordinate.
+    - ``dropout`` (probability per tick and target, default 0): the target is missed.
+    - ``ghost`` (probability per tick and target, default 0): when the target is not detected, a
+      false reading places it at a random point within range.
+    - ``track`` (ticks, default 5): detections kept to estimate a target's velocity.
+    """
+
+    range: float = 50.0
+    noise: float = 0.0
+    dropout: float = 0.0
+    ghost: float = 0.0
+    track: int = 5
+
+
+@dataclass(frozen=True, slots=True)
+class AgentSpec:
+    """An agent: ``name``, class ``kind``, ``radius`` (m), ``max_speed`` (m/s), ``start`` (m),
+    ``heading`` (rad), ``mass`` (kg), ``traction`` (N, the drive's maximum force) and an optional
+    ``sensor``."""
+
+    name: str
+    kind: str
+    radius: float
+    max_speed: float
+    start: Point
+    heading: float = 0.0
+    mass: float = 1.0
+    traction: float = 50.0
+    sensor: SensorSpec | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class FieldSpec:
+    """A coverage field: discs with radii in ``radius`` (m) inside ``region`` (``x0, y0, x1, y1``)
+    covering ``coverage`` of it, at least ``gap`` (m) apart. ``seed`` fixes the field whatever
+    the run's seed; by default it comes from the run's seed and the field's ``name``."""
+
+    name: str
+    region: tuple[float, float, float, float]
+    coverage: float
+    radius: tuple[float, float] = (0.5, 1.5)
+    gap: float = 0.0
+    seed: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class ObjectSpec:
+    """An object agents can sense and carry (``kind`` is its class). Dropped within
+    ``deliver_radius`` (m) of ``deliver_to``, it counts as delivered and leaves the world."""
+
+    name: str
+    kind: str
+    position: Point
+    radius: float = 0.3
+    deliver_to: Point | None = None
+    deliver_radius: float = 2.0
+
+
+@dataclass(frozen=True, slots=True)
+class WorldSpec:
+    """Everything needed to build a world. Units: metres, seconds, radians.
+
+    ``obstacle_reach`` (m) is the largest distance from an agent's centre at which anything asks
+    for obstacles; the grid index guarantees every obstacle within it is a candidate.
+    """
+
+    size: tuple[float, float]
+    dt: float = 0.1
+    substeps: int = 1
+    walls: bool = True
+    obstacles: tuple[Obstacle, ...] = ()
+    fields: tuple[FieldSpec, ...] = ()
+    roads: tuple[Road, ...] = ()
+    places: tuple[tuple[str, Point], ...] = ()
+    objects: tuple[ObjectSpec, ...] = ()
+    agents: tuple[AgentSpec, ...] = ()
+    obstacle_reach: float = 5.0
+
+
+@dataclass(slots=True)
+class Event:
+    """Something that happened: ``kind`` is ``detonate``, ``destroyed``, ``end_agent``,
+    ``end_scenario``, ``pickup``, ``drop`` or ``delivered``."""
+
+    tick: int
+    agent: str
+    kind: str
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"tick": self.tick, "agent": self.agent, "kind": self.kind, **self.details}
+
+
+class AgentState:
+    """An agent's runtime state in the world (bodies, liveness, heading, sensing)."""
+
+    __slots__ = (
+        "active",
+        "alive",
+        "body",
+        "ctrl",
+        "heading",
+        "index",
+        "joint",
+        "percept",
+        "shape",
+        "spec",
+        "targets",
+        "x",
+        "y",
+    )
+
+    def __init__(self, spec: AgentSpec, index: int, percept: Percept) -> None:
+        self.spec = spec
+        self.index = index
+        self.percept = percept
+        self.alive = True
+        self.active = True
+        self.heading = spec.heading
+        #: Position (m) at the start of the current tick, read once per tick by ``begin_tick``.
+        self.x, self.y = spec.start
+        self.body: pymunk.Body | None = None
+        self.ctrl: pymunk.Body | None = None
+        self.shape: pymunk.Circle | None = None
+        self.joint: pymunk.PivotJoint | None = None
+        #: (target agent index, its Sensed record, noise key) for every other agent.
+        self.targets: list[tuple[int, Sensed, int]] = []
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def position(self) -> Point:
+        """Ground-truth position (m): for outputs and recordings, never for schemas or triggers."""
+        if self.body is not None:
+            p = self.body.position
+            return (p.x, p.y)
+        return (self.x, self.y)
+
+
+class _ObjectState:
+    __slots__ = ("carrier", "spec", "status", "x", "y")
+
+    def __init__(self, spec: ObjectSpec) -> None:
+        self.spec = spec
+        self.x, self.y = spec.position
+        self.status = "free"  # free | carried | delivered
+        self.carrier: int | None = None
+
+
+class World:
+    """A pymunk world built from a :class:`WorldSpec` and a seed.
+
+    The tick (see :func:`ethogram.sim.loop.run_ticks`): :meth:`begin_tick`, then per agent
+    :meth:`percept` and :meth:`command`, then :meth:`apply_effects`, then :meth:`step`.
+    """
+
+    def __init__(self, spec: WorldSpec, seed: int = 0) -> None:
+        self.spec = spec
+        self.seed = seed
+        self.dt = spec.dt
+        w, h = spec.size
+        self.bounds = (0.0, 0.0, float(w), float(h))
+        self.field_discs: dict[str, list[Disc]] = {}
+        statics: list[Obstacle] = []
+        if spec.walls:
+            t = 0.5
+            statics += [
+                Segment((-t, -t), (w + t, -t), t),
+                Segment((w + t, -t), (w + t, h + t), t),
+                Segment((w + t, h + t), (-t, h + t), t),
+                Segment((-t, h + t), (-t, -t), t),
+            ]
+        statics += list(spec.obstacles)
+        keep_clear = [(a.start[0], a.start[1], a.radius + 0.5) for a in spec.agents]
+        keep_clear += [(o.position[0], o.position[1], o.radius + 0.5) for o in spec.objects]
+        for f in spec.fields:
+            stream = rng.stream(f.seed if f.seed is not None else seed, "field", f.name)
+            discs = (
+                fill_region(
+                    stream, f.region, f.coverage, f.radius, gap=f.gap, keep_clear=keep_clear
+                )
+                if f.coverage > 0
+                else []
+            )
+            self.field_discs[f.name] = discs
+            statics += discs
+        self.statics: tuple[Obstacle, ...] = tuple(statics)
+        self.obstacle_index = ObstacleIndex.build(self.statics, self.bounds, spec.obstacle_reach)
+        self.roads = {r.name: r for r in spec.roads}
+        self.places = dict(spec.places)
+        self.space = self._build_space()
+        self.agents: list[AgentState] = []
+        for i, a in enumerate(spec.agents):
+            p = Percept(
+                agent=a.name,
+                index=i,
+                kind=a.kind,
+                radius=a.radius,
+                max_speed=a.max_speed,
+                dt=spec.dt,
+                noise_key=rng.key(seed, "agent", a.name),
+                sensor_range=a.sensor.range if a.sensor else 0.0,
+                obstacle_index=self.obstacle_index,
+                roads=self.roads,
+                places=self.places,
+                sense_objects=self._sense_objects if spec.objects else None,
+            )
+            self.agents.append(AgentState(a, i, p))
+        for obs in self.agents:
+            sensor = obs.spec.sensor
+            if sensor is None:
+                continue
+            for tgt in self.agents:
+                if tgt is obs:
+                    continue
+                s = Sensed(tgt.spec.name, tgt.spec.kind, tgt.spec.radius, True, sensor.track)
+                obs.percept.sensed[tgt.spec.name] = s
+                obs.targets.append((tgt.index, s, rng.key(seed, "sensor", obs.name, tgt.name)))
+        self.objects = [_ObjectState(o) for o in spec.objects]
+        self._object_sensed: list[dict[str, Sensed]] = [{} for _ in self.agents]
+        self.tick = 0
+        self.stamp = 0
+        self.episode = 0
+        self.events: list[Event] = []
+        self.ended: Event | None = None
+        self.reset()
+
+    # -- building ---------------------------------------------------------------------------
+    def _build_space(self) -> pymunk.Space:
+        space = pymunk.Space()
+        space.collision_slop = 0.01
+        space.iterations = 10
+        space.solver_mode = pymunk.SolverMode.BASELINE
+        sb = space.static_body
+        shapes: list[pymunk.Shape] = []
+        for ob in self.statics:
+            if isinstance(ob, Disc):
+                shapes.append(pymunk.Circle(sb, ob.r, (ob.x, ob.y)))
+            elif isinstance(ob, Segment):
+                shapes.append(pymunk.Segment(sb, ob.a, ob.b, ob.radius))
+            else:
+                shapes += [pymunk.Poly(sb, tri) for tri in _convex_parts(ob)]
+        for s in shapes:
+            s.friction = 0.0
+            s.elasticity = 0.0
+            s.filter = pymunk.ShapeFilter(categories=OBSTACLE)
+        space.add(*shapes)
+        return space
+
+    def reset(self, episode: int = 0) -> None:
+        """Put every agent back at its start with fresh bodies; clear events, tracks and objects.
+
+        ``episode`` numbers the scenario: per-tick noise (sensors, the noise schema) is keyed on
+        the seed and the episode, so successive scenarios of a learning session differ and the
+        same episode always replays the same.
+        """
+        self.episode = episode
+        seed = self.seed
+        space = self.space
+        for ag in self.agents:
+            if ag.body is not None:
+                space.remove(ag.ctrl, ag.body, ag.shape, ag.joint)
+            spec = ag.spec
+            ctrl = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            ctrl.position = spec.start
+            body = pymunk.Body(spec.mass, math.inf)
+            body.position = spec.start
+            shape = pymunk.Circle(body, spec.radius)
+            shape.friction = 0.0
+            shape.elasticity = 0.0
+            shape.filter = pymunk.ShapeFilter(categories=AGENT)
+            joint = pymunk.PivotJoint(ctrl, body, (0, 0), (0, 0))
+            joint.max_bias = 0.0
+            joint.max_force = spec.traction
+            space.add(ctrl, body, shape, joint)
+            ag.ctrl, ag.body, ag.shape, ag.joint = ctrl, body, shape, joint
+            ag.alive = True
+            ag.active = True
+            ag.heading = spec.heading
+            ag.x, ag.y = spec.start
+            p = ag.percept
+            p.noise_key = rng.key(seed, episode, "agent", ag.name)
+            p._body = body
+            p.x, p.y = spec.start
+            p.heading = spec.heading
+            p.odometer = 0.0
+            p.carrying = None
+            p.tick = -1
+            p.t = 0.0
+            p.outbox.clear()
+            p._obstacles_tick = -1
+            p._sensed_objects = None
+            ag.targets = [
+                (ti, s, rng.key(seed, episode, "sensor", ag.name, self.agents[ti].name))
+                for ti, s, _ in ag.targets
+            ]
+            for _, s, _ in ag.targets:
+                s.reset()
+        for o in self.objects:
+            o.x, o.y = o.spec.position
+            o.status = "free"
+            o.carrier = None
+        for d in self._object_sensed:
+            d.clear()
+        self.tick = 0
+        self.events = []
+        self.ended = None
+
+    # -- the tick ---------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        """Sim time, s (``tick * dt``, never accumulated)."""
+        return self.tick * self.dt
+
+    def begin_tick(self) -> None:
+        """Read every agent's position once, fold it into the odometers, and update every
+        sensor's detections of the other agents for this tick."""
+        tick = self.tick
+        t = tick * self.dt
+        agents = self.agents
+        hypot = math.hypot
+        for ag in agents:
+            if ag.alive:
+                pos = ag.body.position
+                x, y = pos.x, pos.y
+                ag.percept.odometer += hypot(x - ag.x, y - ag.y)
+                ag.x, ag.y = x, y
+        for obs in agents:
+            if not obs.targets or not obs.active:
+                continue
+            sensor = obs.spec.sensor
+            assert sensor is not None
+            srange = sensor.range
+            ox, oy = obs.x, obs.y
+            for ti, s, k in obs.targets:
+                tgt = agents[ti]
+                detected = False
+                if tgt.alive:
+                    tx, ty = tgt.x, tgt.y
+                    detected = hypot(tx - ox, ty - oy) <= srange and (
+                        sensor.dropout <= 0.0 or rng.uniform(k, tick, 0) >= sensor.dropout
+                    )
+                if detected:
+                    if sensor.noise > 0.0:
+                        tx += sensor.noise * rng.gauss(k, tick, 1)
+                        ty += sensor.noise * rng.gauss(k, tick, 2)
+                elif sensor.ghost > 0.0 and rng.uniform(k, tick, 6) < sensor.ghost:
+                    a = 2.0 * math.pi * rng.uniform(k, tick, 7)
+                    rr = srange * math.sqrt(rng.uniform(k, tick, 8))
+                    tx, ty = ox + rr * math.cos(a), oy + rr * math.sin(a)
+                    detected = True
+                if detected:
+                    s.x, s.y = tx, ty
+                    s.distance = hypot(tx - ox, ty - oy)
+                    s.track.append((t, tx, ty))
+                    s.tick = tick
+                s.detected = detected
+
+    def _sense_objects(self, p: Percept) -> dict[str, Sensed]:
+        """Objects the agent's sensor detects this tick (called lazily by the Percept)."""
+        ag = self.agents[p.index]
+        sensor = ag.spec.sensor
+        if sensor is None or not self.objects:
+            return {}
+        cache = self._object_sensed[p.index]
+        out: dict[str, Sensed] = {}
+        tick = self.tick
+        for o in self.objects:
+            if o.status != "free":
+                continue
+            d = math.hypot(o.x - p.x, o.y - p.y)
+            if d > sensor.range:
+                continue
+            k = rng.key(self.seed, self.episode, "sensor", ag.name, o.spec.name)
+            if sensor.dropout > 0.0 and rng.uniform(k, tick, 0) < sensor.dropout:
+                continue
+            s = cache.get(o.spec.name)
+            if s is None:
+                s = Sensed(o.spec.name, o.spec.kind, o.spec.radius, False, 1)
+                cache[o.spec.name] = s
+            x, y = o.x, o.y
+            if sensor.noise > 0.0:
+                x += sensor.noise * rng.gauss(k, tick, 1)
+                y += sensor.noise * rng.gauss(k, tick, 2)
+            s.x, s.y, s.distance, s.detected, s.tick = (
+                x,
+                y,
+                math.hypot(x - p.x, y - p.y),
+                True,
+                tick,
+            )
+            out[o.spec.name] = s
+        return out
+
+    def percept(self, i: int) -> Percept:
+        """Agent ``i``'s Percept for this tick (call after :meth:`begin_tick`)."""
+        ag = self.agents[i]
+        p = ag.percept
+        p.x = ag.x
+        p.y = ag.y
+        p.tick = self.tick
+        p.stamp = self.stamp
+        p.t = self.tick * self.dt
+        p.heading = ag.heading
+        p._sensed_objects = None
+        return p
+
+    def command(self, i: int, vx: float, vy: float) -> None:
+        """Drive agent ``i`` at ``(vx, vy)`` m/s (clipped to its max speed; NaN becomes a stop)."""
+        ag = self.agents[i]
+        vx, vy = clip_norm(vx, vy, ag.spec.max_speed)
+        ag.ctrl.velocity = (vx, vy)
+        if vx * vx + vy * vy > 1e-12:
+            ag.heading = math.atan2(vy, vx)
+
+    def apply_effects(self) -> None:
+        """Apply the effects every agent requested this tick, in agent order."""
+        for ag in self.agents:
+            box = ag.percept.outbox
+            if not box:
+                continue
+            for effect, params in box:
+                if ag.alive:
+                    getattr(self, "_effect_" + effect)(ag, **params)
+            box.clear()
+
+    def step(self) -> None:
+        """Advance physics by one tick (``substeps`` equal sub-steps) and the clock."""
+        n = self.spec.substeps
+        h = self.dt / n
+        for _ in range(n):
+            self.space.step(h)
+        for o in self.objects:
+            if o.status == "carried":
+                o.x, o.y = self.agents[o.carrier].position
+        self.tick += 1
+        self.stamp += 1
+
+    def settle(self) -> None:
+        """Fold the last step's motion into positions and odometers (once, after the last tick)."""
+        for ag in self.agents:
+            if ag.alive:
+                x, y = ag.position
+                ag.percept.odometer += math.hypot(x - ag.x, y - ag.y)
+                ag.x, ag.y = x, y
+
+    # -- effects ----------------------------------------------------------------------------
+    def _event(self, ag: AgentState, kind: str, **details: Any) -> Event:
+        ev = Event(self.tick, ag.name, kind, details)
+        self.events.append(ev)
+        return ev
+
+    def _destroy(self, ag: AgentState) -> None:
+        if not ag.alive:
+            return
+        ag.x, ag.y = ag.position
+        self.space.remove(ag.ctrl, ag.body, ag.shape, ag.joint)
+        ag.body = ag.ctrl = ag.shape = ag.joint = None
+        ag.percept._body = None
+        ag.alive = False
+        ag.active = False
+        for o in self.objects:
+            if o.carrier == ag.index:
+                o.status, o.carrier = "free", None
+
+    def _effect_detonate(self, ag: AgentState, radius: float) -> None:
+        """Destroy every other agent whose surface is within ``radius`` m of ``ag``'s centre, then
+        ``ag`` itself."""
+        x, y = ag.position
+        hit = []
+        for other in self.agents:
+            if other is ag or not other.alive:
+                continue
+            ox, oy = other.position
+            if math.hypot(ox - x, oy - y) - other.spec.radius <= radius:
+                hit.append(other)
+        self._event(ag, "detonate", radius=radius, destroyed=[o.name for o in hit])
+        for other in hit:
+            self._destroy(other)
+            self._event(other, "destroyed", by=ag.name)
+        self._destroy(ag)
+
+    def _effect_end_agent(self, ag: AgentState) -> None:
+        """Stop ``ag`` for good: it no longer acts (its body stays where it is)."""
+        ag.active = False
+        ag.ctrl.velocity = (0.0, 0.0)
+        self._event(ag, "end_agent")
+
+    def _effect_end_scenario(self, ag: AgentState, reason: str = "") -> None:
+        """End the scenario after this tick."""
+        ev = self._event(ag, "end_scenario", reason=reason)
+        if self.ended is None:
+            self.ended = ev
+
+    def _effect_pickup(self, ag: AgentState, kind: str, reach: float) -> None:
+        """Pick up the nearest free object of class ``kind`` within ``reach`` m of the agent."""
+        if ag.percept.carrying is not None:
+            return
+        x, y = ag.position
+        best, best_d = None, math.inf
+        for o in self.objects:
+            if o.status == "free" and o.spec.kind == kind:
+                d = math.hypot(o.x - x, o.y - y)
+                if d <= reach and d < best_d:
+                    best, best_d = o, d
+        if best is None:
+            self._event(ag, "pickup", object=None)
+            return
+        best.status, best.carrier = "carried", ag.index
+        ag.percept.carrying = (best.spec.name, best.spec.kind)
+        self._event(ag, "pickup", object=best.spec.name)
+
+    def _effect_drop(self, ag: AgentState) -> None:
+        """Put down what ``ag`` carries; inside its delivery radius it counts as delivered."""
+        carried = ag.percept.carrying
+        if carried is None:
+            return
+        o = next(o for o in self.objects if o.spec.name == carried[0])
+        o.x, o.y = ag.position
+        o.carrier = None
+        ag.percept.carrying = None
+        target = o.spec.deliver_to
+        if (
+            target is not None
+            and math.hypot(o.x - target[0], o.y - target[1]) <= o.spec.deliver_radius
+        ):
+            o.status = "delivered"
+            self._event(ag, "delivered", object=o.spec.name)
+        else:
+            o.status = "free"
+            self._event(ag, "drop", object=o.spec.name)
+
+    # -- queries for outputs ----------------------------------------------------------------
+    @property
+    def delivered(self) -> int:
+        """How many objects have been delivered."""
+        return sum(1 for o in self.objects if o.status == "delivered")
+
+    def agent(self, name: str) -> AgentState:
+        for ag in self.agents:
+            if ag.name == name:
+                return ag
+        raise KeyError(name)
+
+
+def _convex_parts(poly: Polygon) -> Sequence[Sequence[Point]]:
+    """The polygon itself when convex, else a constrained Delaunay triangulation of it
+    (``pymunk.Poly`` silently takes the convex hull of whatever it is given)."""
+    ring = poly.ring
+    n = len(ring)
+    sign = 0.0
+    convex = True
+    for i in range(n):
+        ax, ay = ring[i]
+        bx, by = ring[(i + 1) % n]
+        cx, cy = ring[(i + 2) % n]
+        cross = (bx - ax) * (cy - by) - (by - ay) * (cx - bx)
+        if abs(cross) < 1e-12:
+            continue
+        if sign == 0.0:
+            sign = cross
+        elif (cross > 0) != (sign > 0):
+            convex = False
+            break
+    if convex:
+        return [ring]
+    import shapely
+
+    tris = shapely.constrained_delaunay_triangles(shapely.Polygon(ring))
+    return [list(t.exterior.coords)[:3] for t in tris.geoms]

@@ -1,0 +1,348 @@
+"""The standard perceptual triggers (MissionLab's library, on sim time).
+
+Distances are between centres unless a docstring says otherwise; times are sim seconds, never
+the wall clock. Every trigger also takes ``debounce: k``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Annotated, Literal
+
+from ethogram.sim.geometry import collision_course, nearest_point_intercept
+from ethogram.sim.params import (
+    BuildContext,
+    Location,
+    NonNegative,
+    Positive,
+    Ref,
+    Targeted,
+    param,
+)
+from ethogram.sim.percept import Percept, Sensed
+from ethogram.triggers.base import Constant, Trigger, TriggerParams, trigger
+
+__all__: list[str] = []
+
+_hypot = math.hypot
+
+
+class _Empty(TriggerParams):
+    pass
+
+
+class _TargetedParams(TriggerParams, Targeted):
+    pass
+
+
+def _selector(pr: Targeted):  # type: ignore[no-untyped-def]
+    target, kind = pr.target, pr.class_
+    if target is not None:
+        return lambda p: p.lookup(target)
+    return lambda p: p.closest(kind)
+
+
+# -- Immediate, Never ---------------------------------------------------------------------------
+@trigger("Immediate", _Empty)
+def immediate(pr: _Empty, ctx: BuildContext) -> Trigger:
+    """Always true: leave the state on the next tick (MissionLab's Immediate / FirstTime).
+
+    Use it after a one-shot assemblage (PickUp, Drop) to move on.
+    """
+    return Constant(True)
+
+
+@trigger("Never", _Empty)
+def never(pr: _Empty, ctx: BuildContext) -> Trigger:
+    """Always false: a transition that never fires (useful while drafting a mission)."""
+    return Constant(False)
+
+
+# -- AtGoal -------------------------------------------------------------------------------------
+class AtGoalParams(TriggerParams):
+    goal: Location = param(..., "the goal: [x, y] or a place name", unit="m")
+    tolerance: NonNegative = param(0.5, "how close the agent's centre must be", unit="m")
+
+
+class _AtGoal(Trigger):
+    __slots__ = ("gx", "gy", "tol")
+
+    def __init__(self, gx: float, gy: float, tol: float) -> None:
+        super().__init__()
+        self.gx, self.gy, self.tol = gx, gy, tol
+
+    def evaluate(self, p: Percept) -> bool:
+        return _hypot(p.x - self.gx, p.y - self.gy) <= self.tol
+
+
+@trigger("AtGoal", AtGoalParams)
+def at_goal(pr: AtGoalParams, ctx: BuildContext) -> Trigger:
+    """True when the agent's own position is within ``tolerance`` (m, default 0.5) of ``goal``."""
+    gx, gy = ctx.point(pr.goal)
+    return _AtGoal(gx, gy, pr.tolerance)
+
+
+# -- Detect, NotDetected ------------------------------------------------------------------------
+class DetectParams(_TargetedParams):
+    range: Positive | None = param(
+        None, "only detections within this distance count (default: the sensor's range)", unit="m"
+    )
+
+
+class _Detect(Trigger):
+    __slots__ = ("negate", "range", "select")
+
+    def __init__(self, select, rng: float | None, negate: bool) -> None:  # type: ignore[no-untyped-def]
+        super().__init__()
+        self.select, self.range, self.negate = select, rng, negate
+
+    def evaluate(self, p: Percept) -> bool:
+        s: Sensed | None = self.select(p)
+        seen = s is not None and (self.range is None or s.distance <= self.range)
+        return seen != self.negate
+
+
+@trigger("Detect", DetectParams)
+def detect(pr: DetectParams, ctx: BuildContext) -> Trigger:
+    """True when the sensor reports ``target`` (or anything of ``class``) this tick.
+
+    ``range`` (m, default the sensor's) narrows it. Sensor dropouts make it flicker false and ghost
+    readings true: add ``debounce`` where that matters.
+    """
+    return _Detect(_selector(pr), pr.range, negate=False)
+
+
+@trigger("NotDetected", DetectParams)
+def not_detected(pr: DetectParams, ctx: BuildContext) -> Trigger:
+    """True when the sensor does not report ``target`` (or anything of ``class``) this tick."""
+    return _Detect(_selector(pr), pr.range, negate=True)
+
+
+# -- Near ---------------------------------------------------------------------------------------
+class NearParams(_TargetedParams):
+    distance: Positive = param(1.0, "centre-to-centre distance", unit="m")
+
+
+class _Near(Trigger):
+    __slots__ = ("distance", "select")
+
+    def __init__(self, select, distance: float) -> None:  # type: ignore[no-untyped-def]
+        super().__init__()
+        self.select, self.distance = select, distance
+
+    def evaluate(self, p: Percept) -> bool:
+        s = self.select(p)
+        return s is not None and s.distance <= self.distance
+
+
+@trigger("Near", NearParams)
+def near(pr: NearParams, ctx: BuildContext) -> Trigger:
+    """True when the sensed ``target`` (or the closest of ``class``) is within ``distance`` m.
+
+    The distance is between centres, from the sensed (possibly noisy) position; default 1.0 m. The
+    paper's NEAR is ``Near`` with the detonation range.
+    """
+    return _Near(_selector(pr), pr.distance)
+
+
+# -- CanIntercept -------------------------------------------------------------------------------
+class CanInterceptParams(_TargetedParams):
+    method: Literal["nearest_point", "collision_course"] = param(
+        "nearest_point",
+        "nearest_point: the agent reaches the point of the target's path nearest to it first; "
+        "collision_course: some point of the path can be reached as the target gets there",
+    )
+    speed: Positive | None = param(
+        None, "the agent's speed for the geometry (default: its max_speed)", unit="m/s"
+    )
+    horizon: Positive | None = param(
+        None, "collision_course only: the meeting must come within this time", unit="s"
+    )
+
+
+class _CanIntercept(Trigger):
+    __slots__ = ("horizon", "method", "select", "speed")
+
+    def __init__(self, select, method: str, speed: float | None, horizon: float | None) -> None:  # type: ignore[no-untyped-def]
+        super().__init__()
+        self.select, self.method, self.speed, self.horizon = select, method, speed, horizon
+
+    def evaluate(self, p: Percept) -> bool:
+        s = self.select(p)
+        if s is None:
+            return False
+        v = s.velocity
+        if v is None:
+            return False
+        vr = self.speed if self.speed is not None else p.max_speed
+        if self.method == "nearest_point":
+            return nearest_point_intercept(p.x, p.y, vr, s.x, s.y, v[0], v[1])[2]
+        t = collision_course(p.x, p.y, vr, s.x, s.y, v[0], v[1])
+        return t is not None and (self.horizon is None or t <= self.horizon)
+
+
+@trigger("CanIntercept", CanInterceptParams)
+def can_intercept(pr: CanInterceptParams, ctx: BuildContext) -> Trigger:
+    """True when the sensed target can be intercepted given its estimated velocity and the
+    agent's top speed (the paper's CAN_INTERCEPT).
+
+    The velocity is estimated from the sensor's track, so it is unknown (false) for the first
+    detection. ``method: nearest_point`` (default, domain.md section 3): with ``u`` the target's
+    direction of travel, ``s* = (R - T) . u`` and ``d_min = |(R - T) x u|``, true when ``s* > 0``
+    and ``d_min / v_R <= s* / |v_T|``: the agent reaches the target's path ahead of it. A target
+    at rest can always be intercepted. ``method: collision_course``: true when
+    ``|T + v_T t - R| = v_R t`` has a positive root (within ``horizon`` s if given).
+    """
+    return _CanIntercept(_selector(pr), pr.method, pr.speed, pr.horizon)
+
+
+# -- Wait, Timeout ------------------------------------------------------------------------------
+class WaitParams(TriggerParams):
+    seconds: NonNegative = param(..., "sim time to spend in the state", unit="s")
+
+
+class _Wait(Trigger):
+    __slots__ = ("seconds", "since")
+    stateful = True
+
+    def __init__(self, seconds: float) -> None:
+        super().__init__()
+        self.seconds = seconds
+        self.since: float | None = None
+
+    def evaluate(self, p: Percept) -> bool:
+        if self.since is None:
+            self.since = p.t
+        return p.t - self.since >= self.seconds - 1e-9
+
+    def reset(self, p: Percept) -> None:
+        super().reset(p)
+        self.since = p.t
+
+
+@trigger("Wait", WaitParams)
+def wait(pr: WaitParams, ctx: BuildContext) -> Trigger:
+    """True once ``seconds`` of sim time have passed since the state was entered.
+
+    Sim time, not the wall clock (MissionLab's Wait used wall-clock seconds), so runs are
+    reproducible and faster than real time.
+    """
+    return _Wait(pr.seconds)
+
+
+class TimeoutParams(TriggerParams):
+    seconds: NonNegative = param(..., "sim time since the run (scenario) started", unit="s")
+
+
+class _Timeout(Trigger):
+    __slots__ = ("seconds",)
+
+    def __init__(self, seconds: float) -> None:
+        super().__init__()
+        self.seconds = seconds
+
+    def evaluate(self, p: Percept) -> bool:
+        return p.t >= self.seconds - 1e-9
+
+
+@trigger("Timeout", TimeoutParams)
+def timeout(pr: TimeoutParams, ctx: BuildContext) -> Trigger:
+    """True once the run (the scenario) has lasted ``seconds`` of sim time, whatever the state."""
+    return _Timeout(pr.seconds)
+
+
+# -- MovedDistance ------------------------------------------------------------------------------
+class MovedDistanceParams(TriggerParams):
+    distance: NonNegative = param(5.0, "path length travelled since entering the state", unit="m")
+
+
+class _MovedDistance(Trigger):
+    __slots__ = ("distance", "start")
+    stateful = True
+
+    def __init__(self, distance: float) -> None:
+        super().__init__()
+        self.distance = distance
+        self.start: float | None = None
+
+    def evaluate(self, p: Percept) -> bool:
+        if self.start is None:
+            self.start = p.odometer
+        return p.odometer - self.start >= self.distance
+
+    def reset(self, p: Percept) -> None:
+        super().reset(p)
+        self.start = p.odometer
+
+
+@trigger("MovedDistance", MovedDistanceParams)
+def moved_distance(pr: MovedDistanceParams, ctx: BuildContext) -> Trigger:
+    """True once the agent has travelled ``distance`` m (default 5.0, path length by odometry)
+    since the state was entered."""
+    return _MovedDistance(pr.distance)
+
+
+# -- NoProgress ---------------------------------------------------------------------------------
+class NoProgressParams(TriggerParams):
+    seconds: Positive = param(5.0, "the window looked back over", unit="s")
+    distance: NonNegative = param(0.5, "less net displacement than this over the window", unit="m")
+
+
+class _NoProgress(Trigger):
+    __slots__ = ("distance", "history", "seconds")
+    stateful = True
+
+    def __init__(self, seconds: float, distance: float) -> None:
+        super().__init__()
+        self.seconds, self.distance = seconds, distance
+        self.history: deque[tuple[float, float, float]] = deque()
+
+    def evaluate(self, p: Percept) -> bool:
+        h = self.history
+        h.append((p.t, p.x, p.y))
+        while len(h) > 1 and p.t - h[1][0] >= self.seconds - 1e-9:
+            h.popleft()
+        t0, x0, y0 = h[0]
+        if p.t - t0 < self.seconds - 1e-9:
+            return False
+        return _hypot(p.x - x0, p.y - y0) < self.distance
+
+    def reset(self, p: Percept) -> None:
+        super().reset(p)
+        self.history.clear()
+
+
+@trigger("NoProgress", NoProgressParams)
+def no_progress(pr: NoProgressParams, ctx: BuildContext) -> Trigger:
+    """True when the agent's net displacement over the last ``seconds`` (default 5.0 s) is less
+    than ``distance`` (default 0.5 m): it is stuck, e.g. in a local minimum among obstacles.
+
+    False until the state has been active for the whole window.
+    """
+    return _NoProgress(pr.seconds, pr.distance)
+
+
+# -- Carrying -----------------------------------------------------------------------------------
+class CarryingParams(TriggerParams):
+    class_: Annotated[str | None, Ref("class")] = param(
+        None, "only an object of this class counts", alias="class"
+    )
+
+
+class _Carrying(Trigger):
+    __slots__ = ("kind",)
+
+    def __init__(self, kind: str | None) -> None:
+        super().__init__()
+        self.kind = kind
+
+    def evaluate(self, p: Percept) -> bool:
+        c = p.carrying
+        return c is not None and (self.kind is None or c[1] == self.kind)
+
+
+@trigger("Carrying", CarryingParams)
+def carrying(pr: CarryingParams, ctx: BuildContext) -> Trigger:
+    """True while the agent carries an object (of ``class``, if given)."""
+    return _Carrying(pr.class_)
