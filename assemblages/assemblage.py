@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from typing import Annotated, Any
 
 from ethogram.assemblages.base import SchemaFn, Vector
-from ethogram.sim.params import NonNegative, Params, Ref, param
+from ethogram.sim.params import Flag, NonNegative, Params, Ref, param
 from ethogram.sim.percept import Percept
 
 __all__ = ["Assemblage", "Effects", "effect_requests"]
@@ -26,15 +26,15 @@ class Effects(Params):
         "centre, and the agent itself",
         unit="m",
     )
-    end_scenario: bool = param(False, "end the scenario (the run) after this tick")
-    end_agent: bool = param(False, "the agent stops for good: it no longer acts")
+    end_scenario: Flag = param(False, "end the scenario (the run) after this tick")
+    end_agent: Flag = param(False, "the agent stops for good: it no longer acts")
     pickup: Annotated[str | None, Ref("class")] = param(
         None, "pick up the nearest free object of this class within pickup_reach"
     )
     pickup_reach: NonNegative = param(
         1.0, "how far from its centre the agent can pick up", unit="m"
     )
-    drop: bool = param(False, "put down what the agent carries (delivered if near its target)")
+    drop: Flag = param(False, "put down what the agent carries (delivered if near its target)")
 
 
 def effect_requests(fx: Effects, label: str) -> tuple[tuple[str, dict[str, Any]], ...]:

@@ -34,11 +34,12 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from pydantic import create_model
+
 from ethogram.assemblages.assemblage import Assemblage, Effects, effect_requests
 from ethogram.assemblages.base import SCHEMAS
 from ethogram.sim.params import BuildContext, ClassRef, Params, Real, Targeted, param
 from ethogram.sim.registry import Registry
-from pydantic import create_model
 
 __all__ = [
     "ASSEMBLAGES",

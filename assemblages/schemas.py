@@ -25,6 +25,7 @@ from ethogram.sim import rng
 from ethogram.sim.geometry import EPS, collision_course, nearest_point_intercept
 from ethogram.sim.params import (
     BuildContext,
+    Flag,
     Location,
     NonNegative,
     Params,
@@ -107,7 +108,7 @@ class AvoidObstaclesParams(Params):
     safety_margin: NonNegative = param(
         0.5, "clearance below which repulsion is (effectively) infinite", unit="m"
     )
-    cap: bool = param(
+    cap: Flag = param(
         False,
         "TeamBots variant: if the sum is longer than 1, shorten it to the largest single "
         "repulsion, so a wall of many hits repels no more than its nearest point",

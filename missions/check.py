@@ -18,10 +18,13 @@ import re
 import types
 import typing
 from collections.abc import Iterable
+from dataclasses import dataclass, field
 from typing import Any
 
+from pydantic import BaseModel, ValidationError
+
 from ethogram.assemblages import ASSEMBLAGES, SCHEMAS
-from ethogram.missions.errors import Diagnostic, Origin
+from ethogram.missions.errors import Diagnostic, Origin, describe
 from ethogram.missions.guards import DONE, GuardSyntaxError, names, parse_guard
 from ethogram.missions.model import mission_model
 from ethogram.missions.source import Source, child
@@ -29,36 +32,12 @@ from ethogram.sim.obstacles import CoverageError, fill_region
 from ethogram.sim.params import Ref
 from ethogram.sim.registry import did_you_mean
 from ethogram.triggers import TRIGGERS
-from pydantic import BaseModel, ValidationError
 
 __all__ = ["check", "describe", "model_at", "refs_of"]
 
 Path_ = tuple[str | int, ...]
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _UNION_KIND = {"triggers": "trigger", "assemblages": "assemblage", "schemas": "motor schema"}
-
-
-# -- describing values ----------------------------------------------------------------------------
-def describe(v: Any) -> str:
-    """A short description of a found value for messages: ``'far' (a string)``, ``-1``..."""
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return f"'{v}' (a string)" if len(v) <= 40 else f"'{v[:37]}...' (a string)"
-    if isinstance(v, (int, float)):
-        return repr(v) if not isinstance(v, float) or v == v else "nan"
-    if isinstance(v, list):
-        return f"a list of {len(v)}" if len(v) > 4 else f"{_short(v)} (a list of {len(v)})"
-    if isinstance(v, dict):
-        return "a mapping" if v else "an empty mapping"
-    return type(v).__name__
-
-
-def _short(v: Any) -> str:
-    s = repr(v)
-    return s if len(s) <= 40 else s[:37] + "..."
 
 
 # -- the model at a path --------------------------------------------------------------------------
@@ -112,21 +91,37 @@ def _step(ann: Any, part: str | int, data: Any) -> Any:
     return None
 
 
-def model_at(path: Path_, data: Any, root: type[BaseModel] | None = None) -> type[BaseModel] | None:
-    """The pydantic model describing the mapping at ``path`` of ``data``, if any."""
+def _walk(path: Path_, data: Any, root: type[BaseModel] | None = None) -> tuple[Any, Any]:
+    """The annotation describing the value at ``path`` of ``data`` (``None`` if none does), and
+    that value (``None`` if absent)."""
     ann: Any = root or mission_model()
     d = data
     for part in path:
         ann = _step(ann, part, d)
         if ann is None:
-            return None
-        d = (
-            d.get(part)
-            if isinstance(d, dict)
-            else (
-                d[part] if isinstance(d, list) and isinstance(part, int) and part < len(d) else None
-            )
-        )
+            return None, None
+        d = child(d, part)[1]
+    return ann, d
+
+
+def _fixed_length(path: Path_, data: Any) -> int | None:
+    """The number of items of the fixed-length tuple at ``path`` (``[x, y]`` is 2), if it is one."""
+    ann = _unwrap(_walk(path, data)[0])
+    args = _union_args(ann)
+    for a in args if args is not None else (ann,):
+        a = _unwrap(a)
+        if typing.get_origin(a) is tuple:
+            items = typing.get_args(a)
+            if items and items[-1] is not Ellipsis:
+                return len(items)
+    return None
+
+
+def model_at(path: Path_, data: Any, root: type[BaseModel] | None = None) -> type[BaseModel] | None:
+    """The pydantic model describing the mapping at ``path`` of ``data``, if any."""
+    ann, d = _walk(path, data, root)
+    if ann is None:
+        return None
     ann = _unwrap(ann)
     args = _union_args(ann)
     if args is not None:
@@ -181,9 +176,9 @@ _EXPECT = {
 }
 
 
-def _data_path(loc: tuple[Any, ...], data: Any) -> Path_:
+def _data_path(loc: tuple[Any, ...], data: Any, keep_last: bool = False) -> Path_:
     """``loc`` without pydantic's union labels (a tag or a type name, not part of the document);
-    the last part is kept even when absent (a missing key)."""
+    with ``keep_last`` the last part is kept even when absent (a missing or an unknown key)."""
     out: list[str | int] = []
     d = data
     for i, part in enumerate(loc):
@@ -191,7 +186,7 @@ def _data_path(loc: tuple[Any, ...], data: Any) -> Path_:
         if found:
             out.append(part)
             d = sub
-        elif i == len(loc) - 1:
+        elif keep_last and i == len(loc) - 1:
             out.append(part)
     return tuple(out)
 
@@ -200,25 +195,46 @@ def _from_pydantic(src: Source, err: ValidationError) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     seen: set[tuple[Path_, str]] = set()
     for e in err.errors(include_url=False):
-        path = _data_path(tuple(e["loc"]), src.data)
         typ = e["type"]
+        path = _data_path(tuple(e["loc"]), src.data, typ in ("missing", "extra_forbidden"))
         inp = e.get("input")
         ctx = e.get("ctx") or {}
         origin = src.origin(path)
-        if typ == "missing":
+        if typ == "missing" and path and isinstance(path[-1], int):
+            # A list too short for a fixed-length tuple: [50] for [x, y].
+            parent = path[:-1]
+            n = _fixed_length(parent, src.data)
+            found = describe(src.get(parent))
+            d = Diagnostic(
+                src.origin(parent),
+                parent,
+                f"expected {n} item{'s' if n != 1 else ''}, found {found}"
+                if n is not None
+                else f"expected more items, found {found}",
+            )
+        elif typ == "missing":
             key = str(path[-1])
             parent = path[:-1]
             model = model_at(parent, src.data)
             what = _field_doc(model, key)
             d = Diagnostic(
-                src.origin(parent), parent, f"missing required key '{key}'{what}", code="missing"
+                _mapping_origin(src, parent),
+                parent,
+                f"missing required key '{key}'{what}",
+                code="missing",
             )
+        elif typ == "too_long" and (n := _fixed_length(path, src.data)) is not None:
+            found = describe(inp)
+            d = Diagnostic(origin, path, f"expected {n} item{'s' if n != 1 else ''}, found {found}")
         elif typ == "extra_forbidden":
             key = str(path[-1])
             parent = path[:-1]
             model = model_at(parent, src.data)
             allowed = _keys_of(model) if model is not None else []
             hint = did_you_mean(key, allowed)
+            if not hint:  # a member parameter without its prefix: aim for intercept_aim
+                prefixed = [a for a in allowed if a.endswith(f"_{key}")]
+                hint = f"; did you mean '{prefixed[0]}'?" if len(prefixed) == 1 else ""
             if not hint and allowed and len(allowed) <= 12:
                 hint = "; expected one of: " + ", ".join(allowed)
             d = Diagnostic(
@@ -263,6 +279,16 @@ def _from_pydantic(src: Source, err: ValidationError) -> list[Diagnostic]:
     return out
 
 
+def _mapping_origin(src: Source, path: Path_) -> Origin:
+    """Where to report something about the mapping at ``path`` as a whole: its key when the
+    mapping is a block below it (``mine:``, not the mapping's first child), else the mapping
+    itself (``{`` of a flow mapping on the key's line, or a list item)."""
+    o, k = src.origin(path), src.key_origin(path)
+    if k.override is None and o.override is None and k.file == o.file and k.line < o.line:
+        return k
+    return o
+
+
 def _container(path: Path_) -> str | int | None:
     """For ``("triggers", "NEAR")`` the container ``triggers``; for members, ``schemas``."""
     return path[-2] if len(path) >= 2 else None
@@ -300,10 +326,12 @@ def _message(typ: str, msg: str, ctx: dict[str, Any], inp: Any) -> str:
     if typ in bounds:
         limit = next(iter(ctx.values()), "")
         return f"expected a number {bounds[typ]} {limit}, found {found}"
-    if typ == "too_short":
+    if typ in ("too_short", "string_too_short"):
         n = ctx.get("min_length")
         if isinstance(inp, str):
-            return "expected a non-empty string, found ''"
+            if n == 1:
+                return "expected a non-empty string, found ''"
+            return f"expected at least {n} characters, found {found}"
         return f"expected at least {n} item{'s' if n != 1 else ''}, found {found}"
     if typ == "too_long":
         n = ctx.get("max_length")
@@ -315,7 +343,9 @@ def _message(typ: str, msg: str, ctx: dict[str, Any], inp: Any) -> str:
         return f"expected one of {expected}, found {found}{hint}"
     if typ == "value_error":
         text = str(ctx.get("error", msg))
-        return f"{text}, found {found}" if "found" not in text else text
+        if isinstance(inp, dict) or "found" in text:  # a model's own check says it all
+            return text
+        return f"{text}, found {found}"
     if typ in ("location",):
         return f"{msg}, found {found}"
     return f"{msg[0].lower() + msg[1:] if msg else 'invalid'}, found {found}"
@@ -323,37 +353,90 @@ def _message(typ: str, msg: str, ctx: dict[str, Any], inp: Any) -> str:
 
 # -- names and graph ------------------------------------------------------------------------------
 class _Names:
-    """The names a mission defines, read from the raw document."""
+    """The names a mission defines, read from the raw document.
+
+    ``bad`` holds the kinds of name whose defining section is malformed (``agents:`` written as
+    a list, say): references to them are not checked, since the type error already says it all
+    and every reference would be reported as unknown.
+    """
+
+    #: Most object names (``cans.0``...) offered as suggestions, per group.
+    MAX_SUGGESTED_OBJECTS = 100
 
     def __init__(self, data: dict[str, Any]) -> None:
-        def keys(*path: str) -> list[str]:
+        self.bad: set[str] = set()
+
+        def section(*path: str) -> dict[str, Any]:
             d: Any = data
             for p in path:
                 d = d.get(p) if isinstance(d, dict) else None
-            return [k for k in d] if isinstance(d, dict) else []
+                if d is None:
+                    return {}
+                if not isinstance(d, dict):
+                    raise _Malformed
+            return d
 
-        self.agents = keys("agents")
-        self.triggers = keys("triggers")
-        self.assemblages = keys("assemblages")
-        self.fsas = keys("fsa")
-        self.places = keys("world", "places")
-        self.roads = keys("world", "roads")
+        def keys(kinds: tuple[str, ...], *path: str) -> list[str]:
+            try:
+                return list(section(*path))
+            except _Malformed:
+                self.bad.update(kinds)
+                return []
+
+        self.agents = keys(("agent", "target", "class"), "agents")
+        self.triggers = keys(("trigger",), "triggers")
+        self.assemblages = keys(("assemblage",), "assemblages")
+        self.fsas = keys(("fsa",), "fsa")
+        self.places = keys(("place",), "world", "places")
+        self.roads = keys(("road",), "world", "roads")
         classes = []
         agents = data.get("agents") if isinstance(data.get("agents"), dict) else {}
         for name, a in agents.items():
             c = a.get("class") if isinstance(a, dict) else None
             classes.append(c if isinstance(c, str) else name)
-        objects = (
-            (data.get("world") or {}).get("objects")
-            if isinstance(data.get("world"), dict)
-            else None
-        )
+        try:
+            objects = section("world", "objects")
+        except _Malformed:
+            self.bad.update(("class", "target"))
+            objects = {}
         self.object_classes = []
-        if isinstance(objects, dict):
-            for g in objects.values():
-                if isinstance(g, dict) and isinstance(g.get("class"), str):
-                    self.object_classes.append(g["class"])
+        #: How many objects each group has (objects are named ``<group>.<i>``).
+        self.object_counts: dict[str, int] = {}
+        for gname, g in objects.items():
+            if not isinstance(g, dict):
+                self.bad.update(("class", "target"))
+                continue
+            if isinstance(g.get("class"), str):
+                self.object_classes.append(g["class"])
+            else:
+                self.bad.add("class")
+            at, count = g.get("at"), g.get("count")
+            if isinstance(at, list):
+                self.object_counts[gname] = len(at)
+            elif isinstance(count, int) and not isinstance(count, bool):
+                self.object_counts[gname] = max(count, 0)
+            else:
+                self.bad.add("target")
         self.classes = classes + self.object_classes
+
+    def objects(self) -> list[str]:
+        """Object names for suggestions (the first few of each group)."""
+        return [
+            f"{g}.{i}"
+            for g, n in self.object_counts.items()
+            for i in range(min(n, self.MAX_SUGGESTED_OBJECTS))
+        ]
+
+    def is_object(self, name: str) -> bool:
+        """Whether ``name`` is ``<group>.<i>`` for an object group and ``0 <= i < count``."""
+        group, dot, index = name.rpartition(".")
+        if not dot or not index.isdigit() or (len(index) > 1 and index[0] == "0"):
+            return False
+        return int(index) < self.object_counts.get(group, 0)
+
+    def known(self, kind: str, name: str) -> bool:
+        """Whether ``name`` is defined as a ``kind`` (a target may also be an object)."""
+        return name in self.of(kind) or (kind == "target" and self.is_object(name))
 
     def of(self, kind: str) -> list[str]:
         return {
@@ -364,7 +447,12 @@ class _Names:
             "class": self.classes,
             "fsa": self.fsas,
             "trigger": self.triggers,
+            "assemblage": self.assemblages,
         }[kind]
+
+
+class _Malformed(Exception):
+    """A section of the document that should be a mapping and is not."""
 
 
 _KIND_WORD = {
@@ -395,21 +483,24 @@ def _check_refs(
             continue
         v = value[key]
         for ref in refs_of(f):
-            if isinstance(v, str):
+            if isinstance(v, str) and ref.kind not in nm.bad and not nm.known(ref.kind, v):
                 options = nm.of(ref.kind)
-                if v not in options:
-                    extra = ""
-                    if ref.kind == "class":
-                        extra = " (classes are agent classes and object classes)"
-                    out.append(
-                        Diagnostic(
-                            src.origin((*path, key)),
-                            (*path, key),
-                            f"unknown {_KIND_WORD[ref.kind]} '{v}'"
-                            f"{did_you_mean(v, options) or extra}",
-                            code="unknown-name",
-                        )
+                word = _KIND_WORD[ref.kind]
+                extra = ""
+                if ref.kind == "class":
+                    extra = " (classes are agent classes and object classes)"
+                elif ref.kind == "target" and nm.object_counts:
+                    options = options + nm.objects()
+                    word = "agent or object"
+                    extra = " (objects are named <group>.<i>, counting from 0)"
+                out.append(
+                    Diagnostic(
+                        src.origin((*path, key)),
+                        (*path, key),
+                        f"unknown {word} '{v}'{did_you_mean(v, options) or extra}",
+                        code="unknown-name",
                     )
+                )
         sub = _unwrap(f.annotation)
         if isinstance(sub, type) and issubclass(sub, BaseModel):
             _check_refs(src, sub, v, (*path, key), nm, out)
@@ -418,7 +509,12 @@ def _check_refs(
 def _check_names(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
     data = src.data
     for t in nm.triggers:
-        if not _IDENT.match(t) or keyword.iskeyword(t) or t in ("not", "and", "or", DONE):
+        if (
+            not _IDENT.match(t)
+            or keyword.iskeyword(t)
+            or t.lower() in ("not", "and", "or")  # NOT would read as a misspelt keyword
+            or t == DONE
+        ):
             out.append(
                 Diagnostic(
                     src.key_origin(("triggers", t)),
@@ -453,7 +549,7 @@ def _check_names(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
             p = ("world", "objects", name)
             _check_refs(src, model_at(p, data, root), g, p, nm, out)
     end = data.get("end")
-    if isinstance(end, dict) and isinstance(end.get("destroyed"), list):
+    if isinstance(end, dict) and isinstance(end.get("destroyed"), list) and "agent" not in nm.bad:
         for i, a in enumerate(end["destroyed"]):
             if isinstance(a, str) and a not in nm.agents:
                 out.append(
@@ -466,13 +562,62 @@ def _check_names(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
                 )
 
 
-def _check_fsas(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
+@dataclass
+class _Used:
+    """What the FSAs and the learn block refer to (for the "never used" warnings)."""
+
+    triggers: set[str] = field(default_factory=set)
+    assemblages: set[str] = field(default_factory=set)
+    fsas: set[str] = field(default_factory=set)
+
+
+def _check_guard(
+    src: Source,
+    value: Any,
+    path: Path_,
+    nm: _Names,
+    out: list[Diagnostic],
+    used: _Used,
+    *,
+    done_ok: bool = False,
+) -> None:
+    """Parse a guard and check its trigger names (``DONE`` only where a sub-FSA runs)."""
+    try:
+        guard = parse_guard(value, path)
+    except GuardSyntaxError as e:
+        out.append(Diagnostic(_guard_origin(src, e.path, e.col), e.path, str(e), code="guard"))
+        return
+    for n in names(guard):
+        where = _guard_origin(src, n.path, n.col)
+        if n.name == DONE:
+            if not done_ok:
+                out.append(
+                    Diagnostic(
+                        where,
+                        n.path,
+                        f"'{DONE}' is true when the state's sub-FSA "
+                        "has finished, but this state runs no sub-FSA",
+                        code="guard",
+                    )
+                )
+            continue
+        used.triggers.add(n.name)
+        if n.name not in nm.triggers and "trigger" not in nm.bad:
+            out.append(
+                Diagnostic(
+                    where,
+                    n.path,
+                    f"unknown trigger '{n.name}'{did_you_mean(n.name, nm.triggers)}",
+                    code="unknown-name",
+                )
+            )
+
+
+def _check_fsas(src: Source, nm: _Names, out: list[Diagnostic], used: _Used) -> None:
     fsas = src.data.get("fsa")
     if not isinstance(fsas, dict):
         return
     runs_fsa: dict[str, set[str]] = {}
-    used_triggers: set[str] = set()
-    used_assemblages: set[str] = set()
     for fname, fsa in fsas.items():
         base = ("fsa", fname)
         if not isinstance(fsa, dict):
@@ -490,14 +635,18 @@ def _check_fsas(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
                 )
             )
         edges: dict[str, list[str]] = {s: [] for s in state_names}
+        # A state or a 'go' of the wrong type hides its edges: the type error is reported, and
+        # "unreachable" or "no way out" would only be its echoes.
+        graph_known = True
         runs_fsa[fname] = set()
         for sname, st in states.items():
             sp = (*base, "states", sname)
             if not isinstance(st, dict):
+                graph_known = False
                 continue
             run = st.get("run")
             sub_fsa = False
-            if isinstance(run, str):
+            if isinstance(run, str) and not {"assemblage", "fsa"} & nm.bad:
                 in_a, in_f = run in nm.assemblages, run in nm.fsas
                 if in_a and in_f:
                     out.append(
@@ -512,7 +661,7 @@ def _check_fsas(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
                     sub_fsa = True
                     runs_fsa[fname].add(run)
                 elif in_a:
-                    used_assemblages.add(run)
+                    used.assemblages.add(run)
                 else:
                     options = nm.assemblages + nm.fsas
                     out.append(
@@ -524,6 +673,8 @@ def _check_fsas(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
                         )
                     )
             go = st.get("go") if isinstance(st.get("go"), list) else []
+            go_known = "go" not in st or isinstance(st["go"], list)
+            graph_known = graph_known and go_known
             final = st.get("final") is True
             if final and go:
                 out.append(
@@ -534,7 +685,7 @@ def _check_fsas(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
                         code="graph",
                     )
                 )
-            if not final and not go:
+            if not final and not go and go_known and isinstance(st.get("final", False), bool):
                 has_go = "go" in st
                 out.append(
                     Diagnostic(
@@ -564,38 +715,8 @@ def _check_fsas(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
                         )
                 if "if" not in tr:
                     continue
-                gpath = (*tp, "if")
-                try:
-                    guard = parse_guard(tr["if"], gpath)
-                except GuardSyntaxError as e:
-                    out.append(
-                        Diagnostic(_shift(src.origin(e.path), e.col), e.path, str(e), code="guard")
-                    )
-                    continue
-                for n in names(guard):
-                    if n.name == DONE:
-                        if not sub_fsa:
-                            out.append(
-                                Diagnostic(
-                                    _shift(src.origin(n.path), n.col),
-                                    n.path,
-                                    f"'{DONE}' is true when the state's sub-FSA "
-                                    "has finished, but this state runs no sub-FSA",
-                                    code="guard",
-                                )
-                            )
-                        continue
-                    used_triggers.add(n.name)
-                    if n.name not in nm.triggers:
-                        out.append(
-                            Diagnostic(
-                                _shift(src.origin(n.path), n.col),
-                                n.path,
-                                f"unknown trigger '{n.name}'{did_you_mean(n.name, nm.triggers)}",
-                                code="unknown-name",
-                            )
-                        )
-        if isinstance(start, str) and start in states:
+                _check_guard(src, tr["if"], (*tp, "if"), nm, out, used, done_ok=sub_fsa)
+        if isinstance(start, str) and start in states and graph_known:
             seen = {start}
             todo = [start]
             while todo:
@@ -625,43 +746,133 @@ def _check_fsas(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
                     code="graph",
                 )
             )
-    for t in nm.triggers:
-        if t not in used_triggers:
-            out.append(
-                Diagnostic(
-                    src.key_origin(("triggers", t)),
-                    ("triggers", t),
-                    "the trigger is never used",
-                    severity="warning",
-                    code="unused",
-                )
-            )
-    for a in nm.assemblages:
-        if a not in used_assemblages:
-            out.append(
-                Diagnostic(
-                    src.key_origin(("assemblages", a)),
-                    ("assemblages", a),
-                    "the assemblage is never used",
-                    severity="warning",
-                    code="unused",
-                )
-            )
-    agents = src.data.get("agents") if isinstance(src.data.get("agents"), dict) else {}
-    used_fsas = {a.get("fsa") for a in agents.values() if isinstance(a, dict)}
     for deps in runs_fsa.values():
-        used_fsas |= deps
-    for f in nm.fsas:
-        if f not in used_fsas:
-            out.append(
-                Diagnostic(
-                    src.key_origin(("fsa", f)),
-                    ("fsa", f),
-                    "the FSA is never used",
-                    severity="warning",
-                    code="unused",
+        used.fsas |= deps
+
+
+def _check_unused(src: Source, nm: _Names, out: list[Diagnostic], used: _Used) -> None:
+    agents = src.data.get("agents") if isinstance(src.data.get("agents"), dict) else {}
+    used.fsas |= {a.get("fsa") for a in agents.values() if isinstance(a, dict)}
+    for section, names_, seen, what in (
+        ("triggers", nm.triggers, used.triggers, "trigger"),
+        ("assemblages", nm.assemblages, used.assemblages, "assemblage"),
+        ("fsa", nm.fsas, used.fsas, "FSA"),
+    ):
+        for n in names_:
+            if n not in seen:
+                out.append(
+                    Diagnostic(
+                        src.key_origin((section, n)),
+                        (section, n),
+                        f"the {what} is never used",
+                        severity="warning",
+                        code="unused",
+                    )
                 )
-            )
+
+
+def _check_learn(src: Source, nm: _Names, out: list[Diagnostic], used: _Used) -> None:
+    """The learn block's names: agent, state triggers, actions, reward guards, policies."""
+    learn = src.data.get("learn")
+    if not isinstance(learn, dict):
+        return
+    base = ("learn",)
+    trig = learn.get("triggers")
+    if isinstance(trig, list):
+        seen: set[str] = set()
+        for i, t in enumerate(trig):
+            if not isinstance(t, str):
+                continue
+            p = (*base, "triggers", i)
+            used.triggers.add(t)
+            if t in seen:
+                out.append(
+                    Diagnostic(
+                        src.origin(p), p, f"the trigger '{t}' is listed twice", code="duplicate"
+                    )
+                )
+            seen.add(t)
+            if t not in nm.triggers and "trigger" not in nm.bad:
+                out.append(
+                    Diagnostic(
+                        src.origin(p),
+                        p,
+                        f"unknown trigger '{t}'{did_you_mean(t, nm.triggers)}",
+                        code="unknown-name",
+                    )
+                )
+    acts = learn.get("actions")
+    actions: list[str] = []
+    if isinstance(acts, list):
+        for i, a in enumerate(acts):
+            if not isinstance(a, str):
+                continue
+            p = (*base, "actions", i)
+            if a in actions:
+                out.append(
+                    Diagnostic(
+                        src.origin(p), p, f"the action '{a}' is listed twice", code="duplicate"
+                    )
+                )
+            actions.append(a)
+            if a in nm.assemblages:
+                used.assemblages.add(a)
+            elif a in nm.fsas:
+                used.fsas.add(a)
+            elif not {"assemblage", "fsa"} & nm.bad:
+                out.append(
+                    Diagnostic(
+                        src.origin(p),
+                        p,
+                        f"unknown assemblage or FSA '{a}'"
+                        f"{did_you_mean(a, nm.assemblages + nm.fsas)}",
+                        code="unknown-name",
+                    )
+                )
+    reward = learn.get("reward")
+    if isinstance(reward, list):
+        for i, item in enumerate(reward):
+            if not isinstance(item, dict):
+                continue
+            p = (*base, "reward", i)
+            a = item.get("action")
+            if isinstance(a, str) and actions and a not in actions:
+                out.append(
+                    Diagnostic(
+                        src.origin((*p, "action")),
+                        (*p, "action"),
+                        f"'{a}' is not one of learn.actions{did_you_mean(a, actions)}",
+                        code="unknown-name",
+                    )
+                )
+            if item.get("if") is not None:
+                _check_guard(src, item["if"], (*p, "if"), nm, out, used)
+    pol = learn.get("policies")
+    k = len(trig) if isinstance(trig, list) else 0
+    if isinstance(pol, dict) and k:
+        for pname, table in pol.items():
+            if not isinstance(table, dict):
+                continue
+            for state, act in table.items():
+                p = (*base, "policies", pname, state)
+                if len(state) != k or set(state) - {"0", "1"}:
+                    out.append(
+                        Diagnostic(
+                            src.key_origin(p),
+                            p,
+                            f"expected a state of {k} bits such as '{'0' * k}', found '{state}'",
+                            code="invalid",
+                        )
+                    )
+                if isinstance(act, str) and actions and act not in actions:
+                    out.append(
+                        Diagnostic(
+                            src.origin(p),
+                            p,
+                            f"'{act}' is not one of learn.actions{did_you_mean(act, actions)}",
+                            code="unknown-name",
+                        )
+                    )
 
 
 def _find_cycle(start: str, graph: dict[str, set[str]]) -> list[str] | None:
@@ -676,19 +887,66 @@ def _find_cycle(start: str, graph: dict[str, set[str]]) -> list[str] | None:
     return None
 
 
-def _shift(o: Origin, col: int) -> Origin:
-    """Move an origin ``col`` characters right, into a guard string (past a quote if any)."""
-    if o.override is not None or col == 0:
+_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def _occurrences(token: str, text: str) -> list[int]:
+    """Where ``token`` starts in ``text``: as a whole word if it is a name."""
+    if _WORD.fullmatch(token):
+        pattern = rf"(?<![A-Za-z0-9_]){re.escape(token)}(?![A-Za-z0-9_])"
+    else:
+        pattern = re.escape(token)
+    return [m.start() for m in re.finditer(pattern, text)]
+
+
+def _guard_origin(src: Source, path: Path_, col: int) -> Origin:
+    """Where character ``col`` of the guard string at ``path`` is written in the file.
+
+    The string as parsed may differ from the text (quotes, a guard folded over several lines),
+    so the token at ``col`` is found in the scalar's text: its k-th occurrence there, k being
+    how often it occurs before ``col`` in the string. Without a span (a ``--set`` value) the
+    scalar's own origin is returned.
+    """
+    o = src.origin(path)
+    value = src.get(path)
+    raw = src.raw(path)
+    if not isinstance(value, str) or raw is None or o.override is not None or not value.strip():
         return o
-    return Origin(o.file, o.line, o.col + col, o.override)
+    text, start = raw
+    quoted = text[:1] in ("'", '"')
+    if col >= len(value):  # the end of the guard: the closing quote, or just past the text
+        return src.position(path, start + len(text) - (1 if quoted and len(text) > 1 else 0))
+    m = _WORD.match(value, col)
+    token = m.group() if m else value[col]
+    k = sum(1 for i in _occurrences(token, value) if i < col)
+    found = _occurrences(token, text)
+    if k < len(found):
+        return src.position(path, start + found[k])
+    # Not found as written (escapes in a double-quoted string): count from the start.
+    return Origin(o.file, o.line, o.col + col + (1 if quoted else 0), o.override, o.seq)
 
 
 def _check_world(src: Source, model: BaseModel | None, out: list[Diagnostic]) -> None:
-    """Geometric sanity: starts inside the world, fields fillable."""
+    """Geometric sanity: starts inside the world, steps short enough to collide, fields
+    fillable."""
     if model is None:
         return
     w, h = model.world.size
+    per_step = model.world.dt / model.world.substeps
     for name, a in model.agents.items():
+        step = a.max_speed * per_step
+        if step > a.radius / 2:
+            sp = ("agents", name, "max_speed")
+            out.append(
+                Diagnostic(
+                    src.origin(sp) if src.get(sp) is not None else src.key_origin(sp[:2]),
+                    sp,
+                    f"moves {step:g} m per physics step, more than half its radius: thin "
+                    "obstacles may be crossed; raise world.substeps",
+                    severity="warning",
+                    code="geometry",
+                )
+            )
         x, y = a.start
         if not (0 <= x <= w and 0 <= y <= h):
             out.append(
@@ -766,11 +1024,16 @@ def check(src: Source) -> tuple[BaseModel | None, list[Diagnostic]]:
         model = None
         out += _from_pydantic(src, e)
     nm = _Names(data)
+    used = _Used()
     _check_names(src, nm, out)
-    _check_fsas(src, nm, out)
+    _check_fsas(src, nm, out, used)
+    _check_learn(src, nm, out, used)
+    _check_unused(src, nm, out, used)
     if not any(d.severity == "error" for d in out):
         _check_world(src, model, out)
     errors = [d for d in out if d.severity == "error"]
+    if errors:  # "never used" is most often a consequence of an error: keep the report short
+        out = [d for d in out if d.code != "unused"]
     return (model if not errors else None), _dedupe(out)
 
 

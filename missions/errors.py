@@ -11,7 +11,7 @@ and raises one :class:`MissionError` (or a subclass saying which stage failed) c
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 __all__ = [
     "Diagnostic",
@@ -20,6 +20,7 @@ __all__ = [
     "MissionSchemaError",
     "MissionSyntaxError",
     "Origin",
+    "describe",
     "format_path",
 ]
 
@@ -33,6 +34,8 @@ class Origin:
     line: int
     col: int
     override: str | None = None  # the full ``KEY=VALUE`` text when the value came from --set
+    #: Which ``--set`` flag, counting from 0 in command-line order (diagnostics sort by it).
+    seq: int = 0
 
     def __str__(self) -> str:
         if self.override is not None:
@@ -40,6 +43,29 @@ class Origin:
         if self.line <= 0:  # about the file as a whole (cannot read it, no such mission)
             return self.file
         return f"{self.file}:{self.line}:{self.col}"
+
+
+def describe(v: Any) -> str:
+    """A short description of a found value for messages: ``'far' (a string)``, ``-1``, ``true``,
+    ``null`` (YAML's spelling, never Python's)."""
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f"'{v}' (a string)" if len(v) <= 40 else f"'{v[:37]}...' (a string)"
+    if isinstance(v, (int, float)):
+        return repr(v) if not isinstance(v, float) or v == v else "nan"
+    if isinstance(v, list):
+        return f"a list of {len(v)}" if len(v) > 4 else f"{_short(v)} (a list of {len(v)})"
+    if isinstance(v, dict):
+        return "a mapping" if v else "an empty mapping"
+    return type(v).__name__
+
+
+def _short(v: Any) -> str:
+    s = repr(v)
+    return s if len(s) <= 40 else s[:37] + "..."
 
 
 def format_path(path: tuple[str | int, ...]) -> str:
@@ -67,9 +93,10 @@ class Diagnostic:
         where = f"{format_path(self.path)}: " if self.path else ""
         return f"{self.origin}: {self.severity}: {where}{self.message}"
 
-    def sort_key(self) -> tuple[int, str, int, int, str]:
+    def sort_key(self) -> tuple[int, int, str, int, int, str]:
+        """File diagnostics in file order, then those of ``--set`` flags in command-line order."""
         o = self.origin
-        return (1 if o.override else 0, o.file, o.line, o.col, self.message)
+        return (1 if o.override else 0, o.seq, o.file, o.line, o.col, self.message)
 
 
 class MissionError(Exception):

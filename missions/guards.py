@@ -5,6 +5,7 @@ A guard is written either as an expression string (``NEAR``, ``not CAN_INTERCEPT
 mapping (``{not: G}``, ``{and: [G, ...]}``, ``{or: [G, ...]}``), and the two forms nest.
 
 The reserved name ``DONE`` is true when the sub-FSA the state runs has reached a final state.
+The keywords are lowercase; ``NOT``, ``And`` and the like are errors, never trigger names.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from typing import Any
+
+from ethogram.missions.errors import describe
 
 __all__ = ["DONE", "GuardSyntaxError", "Name", "Node", "Op", "names", "parse_guard", "render"]
 
@@ -71,7 +74,7 @@ def parse_guard(value: Any, path: tuple[str | int, ...] = ()) -> Node:
         return Op(op, tuple(parse_guard(g, (*sub, i)) for i, g in enumerate(arg)))
     raise GuardSyntaxError(
         f"expected a guard (a trigger name or expression, or a not/and/or mapping), "
-        f"found {value!r}",
+        f"found {describe(value)}",
         path,
     )
 
@@ -92,6 +95,14 @@ class _Parser:
                 )
             kind = "name" if m.group("name") is not None else "punct"
             start = m.start(kind)
+            word = m.group(kind)
+            if kind == "name" and word not in _KEYWORDS and word.lower() in _KEYWORDS:
+                raise GuardSyntaxError(
+                    f"'{word}' is not a trigger; guard keywords are lowercase: "
+                    f"did you mean '{word.lower()}'?",
+                    path,
+                    start,
+                )
             self.tokens.append((kind, m.group(kind), start))
             pos = m.end()
         del pos

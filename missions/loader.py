@@ -43,16 +43,9 @@ class Mission:
         return str(self.model.mission)
 
     def replace(self, overrides: Iterable[str]) -> Mission:
-        """This mission with more overrides applied (re-validated)."""
-        return load_source(_reparse(self), self.path, (*self.overrides, *overrides))
-
-
-def _reparse(m: Mission) -> Source:
-    import copy
-
-    return Source(
-        m.source.file, copy.deepcopy(m.source.data), dict(m.source.values), dict(m.source.keys)
-    )
+        """This mission with more overrides applied (re-read from its text, re-validated)."""
+        src = load_text(self.source.text, self.source.file)
+        return load_source(src, self.path, (*self.overrides, *overrides))
 
 
 def bundled() -> list[str]:
@@ -96,9 +89,9 @@ def load_source(src: Source, path: str, overrides: Iterable[str] = ()) -> Missio
     """Apply overrides to a parsed document and validate it."""
     overrides = tuple(overrides)
     problems: list[Diagnostic] = []
-    for o in overrides:
+    for i, o in enumerate(overrides):
         try:
-            apply_override(src, o)
+            apply_override(src, o, seq=i)
         except MissionError as e:
             problems += e.diagnostics
     if problems:

@@ -12,21 +12,9 @@ Units: metres, seconds, metres per second; angles in degrees.
 from __future__ import annotations
 
 import functools
+import math
 from typing import Annotated, Any, Literal, Union
 
-from ethogram.assemblages import ASSEMBLAGES, SCHEMAS, Effects
-from ethogram.sim.params import (
-    Fraction,
-    Location,
-    Name,
-    NonNegative,
-    Positive,
-    Real,
-    Ref,
-    Vec2,
-    param,
-)
-from ethogram.triggers import TRIGGERS
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -38,6 +26,23 @@ from pydantic import (
     field_validator,
     model_validator,
 )
+from pydantic_core import PydanticCustomError
+
+from ethogram.assemblages import ASSEMBLAGES, SCHEMAS, Effects
+from ethogram.sim.geometry import EPS
+from ethogram.sim.params import (
+    Flag,
+    Fraction,
+    Location,
+    Name,
+    NonNegative,
+    Positive,
+    Real,
+    Ref,
+    Vec2,
+    param,
+)
+from ethogram.triggers import TRIGGERS
 
 __all__ = [
     "GUARD_SCHEMA",
@@ -140,6 +145,15 @@ class RoadModel(Strict):
     def _points_only(cls, v: Any) -> Any:
         return {"points": v} if isinstance(v, list) else v
 
+    @field_validator("points")
+    @classmethod
+    def _distinct(cls, v: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        # Repeated points are dropped (ethogram.sim.roads.Road): two distinct ones must remain.
+        x0, y0 = v[0]
+        if all(math.hypot(x - x0, y - y0) < EPS for x, y in v):
+            raise ValueError("expected at least two distinct points")
+        return v
+
 
 class ObjectsModel(Strict):
     """A group of objects agents can sense, pick up and deliver."""
@@ -171,7 +185,7 @@ class WorldModel(Strict):
         0.1, "seconds per tick", unit="s"
     )
     substeps: int = param(1, "physics sub-steps per tick", ge=1, le=100, strict=True)
-    walls: bool = param(True, "solid walls along the world's edges")
+    walls: Flag = param(True, "solid walls along the world's edges")
     obstacles: ObstaclesModel = param(ObstaclesModel(), "static obstacles")
     roads: dict[Name, RoadModel] = param({}, "named roads")
     places: dict[Name, Vec2] = param({}, "named positions", unit="m")
@@ -223,7 +237,7 @@ class StateModel(Strict):
 
     run: Name | None = param(None, "an assemblage or an FSA (a sub-FSA) to run (default: Stop)")
     go: list[TransitionModel] = param([], "transitions, checked in order each tick")
-    final: bool = param(False, "a final state: the FSA has finished when it gets here")
+    final: Flag = param(False, "a final state: the FSA has finished when it gets here")
 
 
 class FSAModel(Strict):
@@ -241,6 +255,95 @@ class EndModel(Strict):
         None, "this many objects (or all) have been delivered"
     )
 
+    @field_validator("delivered", mode="before")
+    @classmethod
+    def _count_or_all(cls, v: Any) -> Any:
+        # One message for the union (pydantic would give one per branch, with its labels).
+        if v is None or v == "all" or (isinstance(v, int) and not isinstance(v, bool)):
+            return v
+        raise PydanticCustomError("int_or_all", "expected an integer or 'all'")
+
+
+# -- learn ---------------------------------------------------------------------------------------
+Decay = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)]
+
+
+class RewardItem(Strict):
+    """One term of the reward: ``value`` for each tick the ``action`` runs while ``if`` holds."""
+
+    action: Name | None = param(None, "an action of learn.actions (default: any action)")
+    if_: Guard | None = param(None, "a guard over triggers (default: always)", alias="if")
+    value: Real = param(..., "reward per tick (negative for a penalty or a cost)")
+    end: Flag = param(False, "end the scenario when this reward is given")
+
+
+class LearnModel(Strict):
+    """Learn the agent's transitions: a Q-table over the trigger vector picks its action."""
+
+    agent: Annotated[Name, Ref("agent")] = param(..., "the agent that learns")
+    triggers: Annotated[list[Name], Field(min_length=1, max_length=16)] = param(
+        ..., "the triggers that form the state, in bit order (first is the highest bit)"
+    )
+    actions: Annotated[list[Name], Field(min_length=2)] = param(
+        ..., "what it may run: assemblages or FSAs"
+    )
+    reward: Annotated[list[RewardItem], Field(min_length=1)] = param(..., "the reward terms")
+    scenarios: int = param(200, "scenarios (episodes) per session", ge=1, strict=True)
+    ticks: int = param(300, "tick limit of a scenario", ge=1, strict=True)
+    state: Literal["bits", "bits_and_action"] = param(
+        "bits",
+        "the Q state: trigger bits alone (the paper) or with the running action "
+        "(MissionLab's QLEARN)",
+    )
+    decide: Literal["on_change", "on_change_or_timeout", "every_tick"] = param(
+        "on_change",
+        "when to query the table: when the trigger bits change or a reward "
+        "arrives (the paper), also after action_timeout ticks (MissionLab), or every tick",
+    )
+    action_timeout: int | None = param(
+        None, "ticks after which on_change_or_timeout decides again", ge=1, strict=True
+    )
+    gamma: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0, lt=1)] = param(
+        0.9, "discount factor"
+    )
+    alpha: Decay = param(1.0, "initial learning rate")
+    alpha_decay: Decay = param(0.99, "alpha is multiplied by this at each decay step")
+    epsilon: Fraction = param(0.5, "initial exploration rate (epsilon-greedy)")
+    epsilon_decay: Decay = param(0.99, "epsilon is multiplied by this at each decay step")
+    alpha_decay_on: Literal["update", "scenario"] = param(
+        "update", "when alpha decays: at each table update (the paper) or once per scenario"
+    )
+    epsilon_decay_on: Literal["update", "scenario"] = param(
+        "scenario", "when epsilon decays: once per scenario, or at each table update"
+    )
+    q_init: tuple[Real, Real] = param((0.0, 1.0), "Q values start uniform in [low, high)")
+    terminal: Literal["paper", "absorbing"] = param(
+        "paper",
+        "paper: after the final action the agent stays in its state, so the last "
+        "update bootstraps from it (Q can exceed the largest reward); absorbing: no bootstrap",
+    )
+    discount: Literal["per_decision", "per_tick"] = param(
+        "per_decision",
+        "gamma once per decision (the paper), or gamma^ticks between decisions "
+        "with rewards discounted per tick (semi-MDP)",
+    )
+    truncation: Literal["bootstrap", "drop"] = param(
+        "bootstrap",
+        "at the tick limit: update the running action bootstrapping from the "
+        "state reached (the limit is not an end of the task), or drop that last stretch",
+    )
+    policies: dict[Name, dict[str, Name]] = param(
+        {}, "named reference policies (state bits -> action), to name what was learned"
+    )
+
+    @model_validator(mode="after")
+    def _timeout(self) -> LearnModel:
+        if self.decide == "on_change_or_timeout" and self.action_timeout is None:
+            raise ValueError("decide: on_change_or_timeout needs action_timeout (ticks)")
+        if self.q_init[0] > self.q_init[1]:
+            raise ValueError("q_init must be [low, high] with low <= high")
+        return self
+
 
 class MissionBase(Strict):
     """Keys of a mission file other than the library-dependent ones."""
@@ -253,6 +356,9 @@ class MissionBase(Strict):
     agents: Annotated[dict[Name, AgentModel], Field(min_length=1)] = param(..., "the agents")
     fsa: Annotated[dict[Name, FSAModel], Field(min_length=1)] = param(..., "named FSAs")
     end: EndModel | None = param(None, "extra conditions that complete a run")
+    learn: LearnModel | None = param(
+        None, "learn one agent's transitions with a Q-table (ethogram learn)"
+    )
 
 
 # -- library unions ------------------------------------------------------------------------------

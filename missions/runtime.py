@@ -167,8 +167,11 @@ class AgentController:
         return b.state_path if isinstance(b, FSA) else getattr(b, "state_path", b.name)
 
     def reset(self) -> None:
+        """Prepare for a new scenario: the behaviour restarts, triggers forget everything."""
         self.started = False
         self.log.clear()
+        for t in self.triggers.values():
+            t.clear()
 
 
 class _Builder:
@@ -233,10 +236,11 @@ class _Builder:
         fsa.start = fsa.states[spec.start]
         return fsa
 
-    def guard(self, node: Node, state: State) -> Trigger:
+    def guard(self, node: Node, state: State | None) -> Trigger:
+        """The trigger a guard stands for (``state``: where it sits, for ``DONE``)."""
         if isinstance(node, Name):
             if node.name == DONE:
-                assert isinstance(state.behaviour, FSA)
+                assert state is not None and isinstance(state.behaviour, FSA)
                 return SubDone(state.behaviour)
             return self.triggers[node.name]
         items = [self.guard(n, state) for n in node.items]

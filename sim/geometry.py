@@ -28,20 +28,36 @@ EPS = 1e-9
 
 
 def unit(dx: float, dy: float) -> Point:
-    """The unit vector along ``(dx, dy)``, or ``(0, 0)`` when it has no length."""
+    """The unit vector along ``(dx, dy)``, or ``(0, 0)`` when it has no length or a NaN.
+
+    An infinite component keeps its direction: ``unit(inf, 2)`` is ``(1, 0)``.
+    """
     n = math.hypot(dx, dy)
     if n < EPS:
+        return (0.0, 0.0)
+    if n == math.inf:
+        # hypot is inf when a component is infinite, even with a NaN beside it.
+        if dx != dx or dy != dy:
+            return (0.0, 0.0)
+        dx = math.copysign(1.0, dx) if math.isinf(dx) else 0.0
+        dy = math.copysign(1.0, dy) if math.isinf(dy) else 0.0
+        n = math.hypot(dx, dy)
+    elif n != n:
         return (0.0, 0.0)
     return (dx / n, dy / n)
 
 
 def clip_norm(vx: float, vy: float, limit: float) -> Point:
-    """``(vx, vy)`` shortened to length ``limit`` if longer; NaN becomes ``(0, 0)``."""
+    """``(vx, vy)`` shortened to length ``limit`` if longer; NaN becomes ``(0, 0)``.
+
+    A NaN in either component is a stop; an infinite component keeps its direction only.
+    """
     n = math.hypot(vx, vy)
     if n <= limit:
         return (vx, vy)
     if not math.isfinite(n):
-        if math.isnan(n):
+        # hypot(inf, nan) is inf, so test the components, not only the norm.
+        if n != n or vx != vx or vy != vy:
             return (0.0, 0.0)
         # An infinite component: keep its direction only.
         vx = math.copysign(1.0, vx) if math.isinf(vx) else 0.0

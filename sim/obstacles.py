@@ -13,7 +13,7 @@ import random
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from ethogram.sim.geometry import Point, nearest_on_ring, nearest_on_segment
+from ethogram.sim.geometry import Point, nearest_on_ring, nearest_on_segment, point_in_ring
 
 __all__ = [
     "CoverageError",
@@ -58,7 +58,9 @@ class Polygon:
     ring: tuple[Point, ...]
 
     def nearest(self, px: float, py: float) -> tuple[float, float, float]:
-        """The boundary point nearest to P and its distance from P."""
+        """The boundary point nearest to P and its distance from P (0 inside, like Disc)."""
+        if point_in_ring(px, py, self.ring):
+            return (px, py, 0.0)
         return nearest_on_ring(px, py, self.ring)
 
     def bounds(self) -> tuple[float, float, float, float]:

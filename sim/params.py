@@ -9,6 +9,8 @@ Conventions:
 
 - Numbers are strict: ``2`` and ``2.0`` are numbers, ``"2"`` and ``true`` are not; infinities
   and NaN are rejected.
+- Booleans are strict too (:data:`Flag`): only ``true`` and ``false``, never ``"yes"``, ``"off"``
+  or ``1``.
 - Units go in ``json_schema_extra={"unit": ...}`` through :func:`param`; distances are metres,
   speeds metres per second, times seconds, angles degrees in files (radians inside).
 - References to named things (an agent, a place, a road, a class) carry a :class:`Ref` marker in
@@ -32,6 +34,7 @@ __all__ = [
     "BuildContext",
     "ClassRef",
     "Count",
+    "Flag",
     "Fraction",
     "Location",
     "Name",
@@ -64,6 +67,8 @@ NonNegative = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
 Fraction = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0, le=1)]
 Count = Annotated[int, Field(strict=True, ge=0)]
 Name = Annotated[str, Field(strict=True, min_length=1)]
+#: A boolean: only ``true`` or ``false`` (pydantic's lax mode would take ``"yes"``, ``"off"``, 1).
+Flag = Annotated[bool, Field(strict=True)]
 Vec2 = tuple[Real, Real]
 
 
@@ -126,7 +131,8 @@ class Targeted(Params):
     @model_validator(mode="after")
     def _one_target(self) -> Targeted:
         if (self.target is None) == (self.class_ is None):
-            raise ValueError("give exactly one of 'target' (a name) and 'class'")
+            found = "neither" if self.target is None else "both"
+            raise ValueError(f"give exactly one of 'target' (a name) and 'class', found {found}")
         return self
 
 

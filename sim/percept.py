@@ -34,7 +34,7 @@ class Sensed:
     ``x, y`` is the sensed position (m, with the sensor's noise), ``distance`` its distance from the
     observer's centre (m), ``radius`` its size (m), ``kind`` its class (``tank``, ``can``...).
     ``velocity`` is estimated from the track (the change of sensed position over the last
-    ``track`` detections); it is ``None`` until two detections exist. Objects do not move: their
+    ``track`` detections); it is ``None`` until the track is full. Objects do not move: their
     velocity is ``(0, 0)``.
     """
 
@@ -74,7 +74,7 @@ class Sensed:
             return (0.0, 0.0)
         if self._vel_tick != self.tick:
             tr = self.track
-            if len(tr) < 2:
+            if len(tr) < tr.maxlen:  # a full window: short baselines amplify noise
                 self._vel = None
             else:
                 t0, x0, y0 = tr[0]
@@ -84,11 +84,28 @@ class Sensed:
             self._vel_tick = self.tick
         return self._vel
 
+    @property
+    def last_speed(self) -> float | None:
+        """Speed (m/s) over the last two detections, or ``None``: without the track's smoothing,
+        so it tells at once that a target has stopped (noisy readings keep it above zero)."""
+        if not self.is_agent:
+            return 0.0
+        tr = self.track
+        if len(tr) < 2:
+            return None
+        t0, x0, y0 = tr[-2]
+        t1, x1, y1 = tr[-1]
+        return math.hypot(x1 - x0, y1 - y0) / (t1 - t0) if t1 > t0 else None
+
     def reset(self) -> None:
+        """Forget every reading: the record looks as in a fresh world."""
+        self.x = 0.0
+        self.y = 0.0
         self.detected = False
         self.distance = math.inf
         self.tick = -1
         self.track.clear()
+        self._vel = None
         self._vel_tick = -2
 
     def __repr__(self) -> str:

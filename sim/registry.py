@@ -16,12 +16,25 @@ __all__ = ["Registry", "RegistryClash", "UnknownEntry", "did_you_mean", "suggest
 T = TypeVar("T")
 
 
-def suggest(name: str, options: Iterable[str], n: int = 3) -> list[str]:
-    """Close matches for ``name`` among ``options`` (case-insensitive, best first)."""
-    opts = list(options)
-    lower = {o.lower(): o for o in opts}
-    hits = difflib.get_close_matches(name.lower(), list(lower), n=n, cutoff=0.6)
-    return [lower[h] for h in hits]
+def suggest(name: str, options: Iterable[str], n: int = 3, cutoff: float = 0.6) -> list[str]:
+    """Close matches for ``name`` among ``options``, best first.
+
+    Matching ignores case (``near`` finds ``Near``); among equally close options the one closer
+    in case wins, so with both ``DRIVE`` and ``drive`` defined, ``DRIV`` suggests ``DRIVE``.
+    """
+    low = name.lower()
+    sm = difflib.SequenceMatcher()
+    sm.set_seq2(low)
+    scored: list[tuple[float, float, str, str]] = []
+    for o in dict.fromkeys(options):
+        sm.set_seq1(o.lower())
+        if sm.real_quick_ratio() >= cutoff and sm.quick_ratio() >= cutoff:
+            r = sm.ratio()
+            if r >= cutoff:
+                exact = difflib.SequenceMatcher(None, o, name).ratio()
+                scored.append((r, exact, o.lower(), o))
+    scored.sort(reverse=True)
+    return [o for *_, o in scored[:n]]
 
 
 def did_you_mean(name: str, options: Iterable[str]) -> str:

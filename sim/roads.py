@@ -6,16 +6,17 @@ knows the map. Direction of travel is the order of the road's points.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from ethogram.sim.geometry import EPS, Point, nearest_on_segment
 
 __all__ = ["Road", "RoadPoint"]
 
 
-@dataclass(frozen=True, slots=True)
-class RoadPoint:
+class RoadPoint(NamedTuple):
     """Where an agent stands relative to a road.
 
     ``(qx, qy)`` is the nearest centreline point, ``distance`` the distance to it (m), ``(tx, ty)``
@@ -34,7 +35,10 @@ class RoadPoint:
 
 @dataclass(frozen=True, slots=True)
 class Road:
-    """A named polyline road: points in travel order (m) and its full ``width`` (m, default 4)."""
+    """A named polyline road: points in travel order (m) and its full ``width`` (m, default 4).
+
+    Consecutive repeated points are dropped; at least two distinct points must remain.
+    """
 
     name: str
     points: tuple[Point, ...]
@@ -42,10 +46,18 @@ class Road:
     _lengths: tuple[float, ...] = field(default=(), repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if len(self.points) < 2:
-            raise ValueError(f"road {self.name!r} needs at least two points")
+        # A repeated point is a zero-length segment with no direction of its own: drop it, so
+        # every segment has a tangent and ``locate`` never has to make one up.
+        pts: list[Point] = []
+        for p in self.points:
+            if not pts or math.hypot(p[0] - pts[-1][0], p[1] - pts[-1][1]) >= EPS:
+                pts.append(p)
+        if len(pts) < 2:
+            raise ValueError(f"road {self.name!r} needs at least two points (distinct ones)")
+        if len(pts) != len(self.points):
+            object.__setattr__(self, "points", tuple(pts))
         cum = [0.0]
-        for (ax, ay), (bx, by) in zip(self.points, self.points[1:], strict=False):
+        for (ax, ay), (bx, by) in itertools.pairwise(pts):
             cum.append(cum[-1] + math.hypot(bx - ax, by - ay))
         object.__setattr__(self, "_lengths", tuple(cum))
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import pymunk
+
 from ethogram.sim import rng
 from ethogram.sim.geometry import Point, clip_norm
 from ethogram.sim.obstacles import Disc, Obstacle, ObstacleIndex, Polygon, Segment, fill_region
@@ -150,6 +151,8 @@ class AgentState:
         "active",
         "alive",
         "body",
+        "cmd_x",
+        "cmd_y",
         "ctrl",
         "heading",
         "index",
@@ -169,6 +172,8 @@ class AgentState:
         self.alive = True
         self.active = True
         self.heading = spec.heading
+        #: The velocity command in force (m/s).
+        self.cmd_x = self.cmd_y = 0.0
         #: Position (m) at the start of the current tick, read once per tick by ``begin_tick``.
         self.x, self.y = spec.start
         self.body: pymunk.Body | None = None
@@ -331,6 +336,7 @@ class World:
             ag.alive = True
             ag.active = True
             ag.heading = spec.heading
+            ag.cmd_x = ag.cmd_y = 0.0
             ag.x, ag.y = spec.start
             p = ag.percept
             p.noise_key = rng.key(seed, episode, "agent", ag.name)
@@ -463,9 +469,11 @@ class World:
         """Drive agent ``i`` at ``(vx, vy)`` m/s (clipped to its max speed; NaN becomes a stop)."""
         ag = self.agents[i]
         vx, vy = clip_norm(vx, vy, ag.spec.max_speed)
-        ag.ctrl.velocity = (vx, vy)
-        if vx * vx + vy * vy > 1e-12:
-            ag.heading = math.atan2(vy, vx)
+        if vx != ag.cmd_x or vy != ag.cmd_y:  # a kinematic body keeps its velocity: set on change
+            ag.ctrl.velocity = (vx, vy)
+            ag.cmd_x, ag.cmd_y = vx, vy
+            if vx * vx + vy * vy > 1e-12:
+                ag.heading = math.atan2(vy, vx)
 
     def apply_effects(self) -> None:
         """Apply the effects every agent requested this tick, in agent order."""
@@ -538,6 +546,7 @@ class World:
         """Stop ``ag`` for good: it no longer acts (its body stays where it is)."""
         ag.active = False
         ag.ctrl.velocity = (0.0, 0.0)
+        ag.cmd_x = ag.cmd_y = 0.0
         self._event(ag, "end_agent")
 
     def _effect_end_scenario(self, ag: AgentState, reason: str = "") -> None:

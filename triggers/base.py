@@ -65,6 +65,10 @@ class Trigger:
         """Forget history; called when a state using this trigger is entered."""
         self._tick = -1
 
+    def clear(self) -> None:
+        """Forget everything; called when a new scenario starts."""
+        self._tick = -1
+
     def children(self) -> Sequence[Trigger]:
         return ()
 

@@ -159,27 +159,49 @@ class CanInterceptParams(_TargetedParams):
     horizon: Positive | None = param(
         None, "collision_course only: the meeting must come within this time", unit="s"
     )
+    min_speed: NonNegative = param(
+        0.05, "a target estimated slower than this is at rest", unit="m/s"
+    )
+    at_rest: Literal["hold", "not_interceptible", "interceptible"] = param(
+        "hold",
+        "for a target at rest (no course to intercept): hold the value it had when it "
+        "stopped (a caught tank leaves the mine in the state it caught it in), or a fixed answer",
+    )
 
 
 class _CanIntercept(Trigger):
-    __slots__ = ("horizon", "method", "select", "speed")
+    __slots__ = ("at_rest", "held", "horizon", "method", "min_speed", "select", "speed")
 
-    def __init__(self, select, method: str, speed: float | None, horizon: float | None) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, select, pr: CanInterceptParams) -> None:  # type: ignore[no-untyped-def]
         super().__init__()
-        self.select, self.method, self.speed, self.horizon = select, method, speed, horizon
+        self.select = select
+        self.method, self.speed, self.horizon = pr.method, pr.speed, pr.horizon
+        self.min_speed, self.at_rest = pr.min_speed, pr.at_rest
+        self.held = False
 
     def evaluate(self, p: Percept) -> bool:
         s = self.select(p)
         if s is None:
+            self.held = False
             return False
         v = s.velocity
         if v is None:
             return False
+        last = s.last_speed
+        if math.hypot(v[0], v[1]) < self.min_speed or (last is not None and last < self.min_speed):
+            return self.held if self.at_rest == "hold" else self.at_rest == "interceptible"
         vr = self.speed if self.speed is not None else p.max_speed
         if self.method == "nearest_point":
-            return nearest_point_intercept(p.x, p.y, vr, s.x, s.y, v[0], v[1])[2]
-        t = collision_course(p.x, p.y, vr, s.x, s.y, v[0], v[1])
-        return t is not None and (self.horizon is None or t <= self.horizon)
+            ok = nearest_point_intercept(p.x, p.y, vr, s.x, s.y, v[0], v[1])[2]
+        else:
+            t = collision_course(p.x, p.y, vr, s.x, s.y, v[0], v[1])
+            ok = t is not None and (self.horizon is None or t <= self.horizon)
+        self.held = ok
+        return ok
+
+    def clear(self) -> None:
+        super().clear()
+        self.held = False
 
 
 @trigger("CanIntercept", CanInterceptParams)
@@ -190,11 +212,15 @@ def can_intercept(pr: CanInterceptParams, ctx: BuildContext) -> Trigger:
     The velocity is estimated from the sensor's track, so it is unknown (false) for the first
     detection. ``method: nearest_point`` (default, domain.md section 3): with ``u`` the target's
     direction of travel, ``s* = (R - T) . u`` and ``d_min = |(R - T) x u|``, true when ``s* > 0``
-    and ``d_min / v_R <= s* / |v_T|``: the agent reaches the target's path ahead of it. A target
-    at rest can always be intercepted. ``method: collision_course``: true when
-    ``|T + v_T t - R| = v_R t`` has a positive root (within ``horizon`` s if given).
+    and ``d_min / v_R <= s* / |v_T|``: the agent reaches the target's path ahead of it.
+    ``method: collision_course``: true when ``|T + v_T t - R| = v_R t`` has a positive root (within
+    ``horizon`` s if given). A target slower than ``min_speed`` (m/s, default 0.05), by the track's
+    estimate or over its last two detections (so a sudden stop counts at once), is at rest: there
+    is no course to intercept, and ``at_rest`` says what to answer: ``hold`` (default)
+    the value it had when it came to rest, so the paper's mine, having caught the tank, "remains
+    in state 10 or 11 until the tank is destroyed"; or ``not_interceptible``, or ``interceptible``.
     """
-    return _CanIntercept(_selector(pr), pr.method, pr.speed, pr.horizon)
+    return _CanIntercept(_selector(pr), pr)
 
 
 # -- Wait, Timeout ------------------------------------------------------------------------------

@@ -1,0 +1,228 @@
+"""Percept factories for motor schema and assemblage tests.
+
+A Percept is built directly (no world, no pymunk): an obstacle index over a fixed square, a road
+``r`` along the x axis, a place ``home`` and optional sensed agents and objects.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Callable, Iterable, Mapping
+from typing import Any
+
+import pytest
+
+from ethogram.assemblages import SCHEMAS
+from ethogram.sim.obstacles import Disc, ObstacleIndex, Polygon, Segment
+from ethogram.sim.params import BuildContext, Params, Targeted
+from ethogram.sim.percept import Percept, Sensed
+from ethogram.sim.roads import Road
+
+BOUNDS = (-50.0, -50.0, 50.0, 50.0)
+ROAD = Road("r", ((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)), width=4.0)
+ROADS = {"r": ROAD}
+PLACES = {"home": (3.0, 4.0)}
+
+#: Values for required parameters, so any registered entry can be built with its defaults.
+REQUIRED: dict[str, Any] = {
+    "goal": [1.0, 2.0],
+    "road": "r",
+    "seconds": 1.0,
+    "pickup": "can",
+}
+
+
+def make_percept(
+    *,
+    obstacles: Iterable[Disc | Polygon | Segment] = (),
+    reach: float = 12.0,
+    x: float = 0.0,
+    y: float = 0.0,
+    heading: float = 0.0,
+    radius: float = 0.5,
+    max_speed: float = 1.0,
+    dt: float = 0.1,
+    noise_key: int = 12345,
+    sensor_range: float = 50.0,
+    tick: int = 0,
+    stamp: int = 0,
+    objects: Mapping[str, Sensed] | None = None,
+) -> Percept:
+    """A Percept of agent ``me`` at ``(x, y)``; ``objects`` are what the object sensor reports."""
+    idx = ObstacleIndex.build(list(obstacles), BOUNDS, reach)
+    objs = dict(objects or {})
+    p = Percept(
+        agent="me",
+        index=0,
+        kind="robot",
+        radius=radius,
+        max_speed=max_speed,
+        dt=dt,
+        noise_key=noise_key,
+        sensor_range=sensor_range,
+        obstacle_index=idx,
+        roads=dict(ROADS),
+        places=dict(PLACES),
+        sense_objects=(lambda _p: objs) if objs else None,
+    )
+    p.x, p.y, p.heading = x, y, heading
+    p.tick, p.stamp, p.t = tick, stamp, tick * dt
+    return p
+
+
+def move(p: Percept, x: float, y: float, *, ticks: int = 1) -> Percept:
+    """Put the agent at ``(x, y)`` and advance the clock by ``ticks`` (fresh per-tick caches)."""
+    p.x, p.y = x, y
+    p.tick += ticks
+    p.stamp += ticks
+    p.t = p.tick * p.dt
+    p._sensed_objects = None
+    return p
+
+
+def sense(
+    p: Percept,
+    name: str,
+    x: float,
+    y: float,
+    *,
+    kind: str = "tank",
+    radius: float = 0.5,
+    velocity: tuple[float, float] | None = None,
+    detected: bool = True,
+) -> Sensed:
+    """Report agent ``name`` at ``(x, y)``; with ``velocity``, a full track (six samples, one
+    second apart) at that constant velocity gives it."""
+    s = Sensed(name, kind, radius, True, 5)
+    s.x, s.y = x, y
+    s.distance = math.hypot(x - p.x, y - p.y)
+    s.detected = detected
+    s.tick = p.tick
+    if velocity is not None:
+        vx, vy = velocity
+        for k in range(5, 0, -1):
+            s.track.append((p.t - k, x - k * vx, y - k * vy))
+    s.track.append((p.t, x, y))
+    p.sensed[name] = s
+    return s
+
+
+def obj(name: str, kind: str, x: float, y: float, p_x: float = 0.0, p_y: float = 0.0, r=0.2):
+    """A sensed object (not an agent) at ``(x, y)`` seen from ``(p_x, p_y)``."""
+    s = Sensed(name, kind, r, False, 1)
+    s.x, s.y = x, y
+    s.distance = math.hypot(x - p_x, y - p_y)
+    s.detected = True
+    return s
+
+
+def default_params(model: type[Params], **extra: Any) -> Params:
+    """``model`` validated with its defaults, plus generic values for its required keys."""
+    kw = {
+        k: v
+        for k, v in REQUIRED.items()
+        if k in model.model_fields and model.model_fields[k].is_required()
+    }
+    if issubclass(model, Targeted) and "class" not in extra:
+        kw["target"] = "t"
+    kw.update(extra)
+    return model.model_validate(kw)
+
+
+def ctx(salt: int = 0) -> BuildContext:
+    return BuildContext("me", PLACES, ROADS, salt)
+
+
+def build_schema(name: str, *, salt: int = 0, **kw: Any) -> Callable[[Percept], tuple]:
+    """Motor schema ``name`` built from ``kw`` (validated by its parameter model)."""
+    entry = SCHEMAS.get(name)
+    return entry.build(entry.params.model_validate(kw), ctx(salt))
+
+
+# The helpers as fixtures (test modules cannot import this conftest under importlib mode).
+@pytest.fixture(name="make_percept")
+def _make_percept() -> Callable[..., Percept]:
+    return make_percept
+
+
+@pytest.fixture(name="move")
+def _move() -> Callable[..., Percept]:
+    return move
+
+
+@pytest.fixture(name="sense")
+def _sense() -> Callable[..., Sensed]:
+    return sense
+
+
+@pytest.fixture(name="obj")
+def _obj() -> Callable[..., Sensed]:
+    return obj
+
+
+@pytest.fixture(name="default_params")
+def _default_params() -> Callable[..., Params]:
+    return default_params
+
+
+@pytest.fixture(name="schema")
+def _schema() -> Callable[..., Callable[[Percept], tuple]]:
+    return build_schema
+
+
+@pytest.fixture(name="ctx")
+def _ctx() -> Callable[..., BuildContext]:
+    return ctx
+
+
+#: A fixed obstacle field for the random batches: discs, a wall and a polygon.
+FIELD = (
+    Disc(2.0, 2.0, 1.0),
+    Disc(-3.0, 1.0, 0.5),
+    Disc(0.0, -4.0, 1.5),
+    Segment((-8.0, 6.0), (8.0, 6.0), 0.2),
+    Polygon(((5.0, -5.0), (8.0, -5.0), (8.0, -2.0), (6.0, -1.0))),
+)
+
+
+def random_percepts(n: int = 40, seed: int = 7) -> list[Percept]:
+    """``n`` random percepts in FIELD plus the coincident cases: on the goal [1, 2], on a disc's
+    boundary, on the road's centreline and its end, exactly on the target ``t``."""
+    rnd = random.Random(seed)
+    out = []
+    specials = [(1.0, 2.0), (1.0, 2.0), (5.0, 0.0), (10.0, 10.0), (-2.5, 1.0), (0.0, 0.0)]
+    for i in range(n + len(specials)):
+        if i < len(specials):
+            x, y = specials[i]
+        else:
+            x, y = rnd.uniform(-10, 10), rnd.uniform(-10, 10)
+        cans = {
+            "c1": obj("c1", "can", rnd.uniform(-5, 5), rnd.uniform(-5, 5), x, y),
+            "c2": obj("c2", "can", x, y, x, y),
+        }
+        p = make_percept(
+            obstacles=FIELD,
+            x=x,
+            y=y,
+            heading=rnd.uniform(-math.pi, math.pi),
+            radius=rnd.choice([0.2, 0.5, 1.0]),
+            tick=i,
+            stamp=i,
+            noise_key=rnd.getrandbits(64),
+            objects=cans,
+        )
+        if i % 5 != 4:
+            tx, ty = (x, y) if i < len(specials) else (rnd.uniform(-10, 10), rnd.uniform(-10, 10))
+            vel = None if i % 7 == 3 else (rnd.uniform(-2, 2), rnd.uniform(-2, 2))
+            if i % 11 == 0:
+                vel = (0.0, 0.0)
+            sense(p, "t", tx, ty, kind="tank", velocity=vel, detected=i % 9 != 8)
+            sense(p, "u", x + 0.3, y, kind="robot", velocity=(0.5, 0.0))
+        out.append(p)
+    return out
+
+
+@pytest.fixture(name="random_percepts")
+def _random_percepts() -> Callable[..., list[Percept]]:
+    return random_percepts

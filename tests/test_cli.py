@@ -1,0 +1,183 @@
+"""End-to-end tests of the ``ethogram`` command, run as a user would: a subprocess, from a folder
+that is not the source tree."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BAD = Path(__file__).parent / "bad_missions"
+
+
+def ethogram(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "ethogram", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_help_lists_the_commands(tmp_path: Path) -> None:
+    r = ethogram("--help", cwd=tmp_path)
+    assert r.returncode == 0
+    for cmd in ("validate", "run", "graph"):
+        assert cmd in r.stdout
+
+
+def test_validate_bundled_missions_by_name(tmp_path: Path) -> None:
+    r = ethogram("validate", "intercept", "patrol", "forage", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count(": ok, mission ") == 3
+    assert "intercept.yaml: ok, mission 'intercept': 2 agents" in r.stdout
+
+
+def test_validate_reports_errors_with_positions_and_exit_2(tmp_path: Path) -> None:
+    f = tmp_path / "m.yaml"
+    f.write_text(
+        "mission: m\nworld: {size: [10, 10]}\nagents:\n  a: {start: [1, 1], fsa: f, radus: 1}\n"
+        "fsa:\n  f: {start: A, states: {A: {final: true}}}\n"
+    )
+    r = ethogram("validate", str(f), cwd=tmp_path)
+    assert r.returncode == 2
+    assert f"{f}:4:30: error: agents.a: unknown key 'radus'; did you mean 'radius'?" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_unknown_mission_name_suggests_the_bundled_one(tmp_path: Path) -> None:
+    r = ethogram("run", "interecpt", cwd=tmp_path)
+    assert r.returncode == 2
+    assert "did you mean 'intercept'?" in r.stderr
+
+
+def test_run_intercept_seed_1_ends_with_the_tank_destroyed(tmp_path: Path) -> None:
+    r = ethogram("run", "intercept", "--seed", "1", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "intercept (seed 1): ended after" in r.stdout
+    assert "WAIT -> INTERCEPT  [CAN_INTERCEPT]" in r.stdout
+    assert "INTERCEPT -> TERMINATE  [NEAR]" in r.stdout
+    assert "destroyed tank" in r.stdout
+
+
+def test_run_json_has_the_documented_fields(tmp_path: Path) -> None:
+    r = ethogram("run", "intercept", "--seed", "1", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert {"mission", "seed", "ticks", "outcome", "agents"} <= set(d)
+    assert d["mission"] == "intercept" and d["seed"] == 1 and d["outcome"] == "ended"
+    for a in d["agents"].values():
+        assert {"final_state", "transitions", "distance", "position"} <= set(a)
+        for t in a["transitions"]:
+            assert set(t) == {"tick", "from", "to", "trigger"}
+    assert d["agents"]["tank"]["alive"] is False
+    mine = d["agents"]["mine"]
+    assert [t["to"] for t in mine["transitions"]] == ["INTERCEPT", "TERMINATE"]
+
+
+def test_ticks_flag_limits_the_run(tmp_path: Path) -> None:
+    r = ethogram("run", "intercept", "--ticks", "40", "--json", cwd=tmp_path)
+    d = json.loads(r.stdout)
+    assert d["ticks"] == 40 and d["outcome"] == "timeout"
+
+
+def test_set_overrides_a_value_by_its_dotted_path(tmp_path: Path) -> None:
+    base = json.loads(ethogram("run", "intercept", "--json", cwd=tmp_path).stdout)
+    moved = json.loads(
+        ethogram(
+            "run", "intercept", "--json", "--set", "agents.mine.start=[60, 30]", cwd=tmp_path
+        ).stdout
+    )
+    assert moved["agents"]["mine"]["position"] != base["agents"]["mine"]["position"]
+    r = ethogram(
+        "run", "intercept", "--set", "world.obstacles.field.coverage=0.3", "--json", cwd=tmp_path
+    )
+    assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize(
+    ("flag", "message"),
+    [
+        (
+            "world.obstacles.field.coverage=0.9",
+            "--set world.obstacles.field.coverage=0.9: error: world.obstacles.field.coverage: "
+            "expected a number <= 0.6, found 0.9",
+        ),
+        (
+            "world.obstacles.field.covrage=0.1",
+            "world.obstacles.field: unknown key 'covrage'; did you mean 'coverage'?",
+        ),
+        ("agents.mine.start.5=1", "index 5 is out of range"),
+        ("nothing", "expected KEY=VALUE"),
+    ],
+)
+def test_bad_overrides_exit_2_with_a_precise_message(
+    tmp_path: Path, flag: str, message: str
+) -> None:
+    r = ethogram("run", "intercept", "--set", flag, cwd=tmp_path)
+    assert r.returncode == 2
+    assert message in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["run", "intercept", "--ticks", "0"],
+        ["run", "intercept", "--seed", "x"],
+        ["run", "intercept", "--nope"],
+        ["graph", "intercept", "--format", "svg"],
+        ["graph", "intercept", "--fsa", "hnut"],
+        ["frobnicate"],
+    ],
+)
+def test_bad_flags_exit_2(tmp_path: Path, args: list[str]) -> None:
+    r = ethogram(*args, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr
+    assert "error" in r.stderr
+
+
+def test_graph_fsa_suggests_a_close_name(tmp_path: Path) -> None:
+    r = ethogram("graph", "intercept", "--fsa", "hnut", cwd=tmp_path)
+    assert "did you mean 'hunt'?" in r.stderr
+
+
+def test_graph_mermaid_and_dot(tmp_path: Path) -> None:
+    r = ethogram("graph", "intercept", cwd=tmp_path)
+    assert r.returncode == 0
+    assert r.stdout.startswith("stateDiagram-v2")
+    assert "hunt_INTERCEPT --> hunt_TERMINATE : 1. NEAR" in r.stdout
+    assert "hunt_TERMINATE --> [*]" in r.stdout
+    r = ethogram("graph", "intercept", "--format", "dot", "--fsa", "drive", cwd=tmp_path)
+    assert r.returncode == 0
+    assert r.stdout.startswith('digraph "intercept"')
+    assert "drive_STOPPED [shape=doublecircle" in r.stdout
+    assert '[label="1. CAUGHT"]' in r.stdout
+
+
+def test_internal_fault_is_one_line_and_debug_shows_the_traceback(tmp_path: Path) -> None:
+    # Provoke a fault that no input can cause: a child process whose Runtime.run raises.
+    code = (
+        "import sys, ethogram.missions.runtime as r\n"
+        "def boom(*a, **k): raise RuntimeError('simulated fault')\n"
+        "r.Runtime.run = boom\n"
+        "from ethogram.cli import main\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    for debug in (False, True):
+        args = [sys.executable, "-c", code, "run", "intercept"] + (["--debug"] if debug else [])
+        p = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+        assert p.returncode == 1
+        if debug:
+            assert "Traceback" in p.stderr and "simulated fault" in p.stderr
+        else:
+            lines = p.stderr.strip().splitlines()
+            assert lines == [
+                "ethogram: internal error: RuntimeError: simulated fault (run again with --debug "
+                "for the traceback)"
+            ]

@@ -1,0 +1,41 @@
+"""The docs stay true: the generated reference is current, and the outputs the getting-started
+guide shows are what the commands print."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import ethogram
+from ethogram.reference import update
+from ethogram.report import run_summary
+
+DOCS = Path(__file__).parent.parent / "docs"
+
+
+def test_mission_reference_is_generated_from_the_current_models() -> None:
+    text = (DOCS / "missions.md").read_text()
+    assert update(text) == text, "run: python -m ethogram.reference docs/missions.md"
+
+
+def test_reference_lists_every_library_entry() -> None:
+    from ethogram.assemblages import ASSEMBLAGES, SCHEMAS
+    from ethogram.triggers import TRIGGERS
+
+    text = (DOCS / "missions.md").read_text()
+    for reg in (TRIGGERS, SCHEMAS, ASSEMBLAGES):
+        for name in reg.names():
+            assert f"#### `{name}`" in text
+
+
+def test_getting_started_shows_the_real_run_output() -> None:
+    guide = (DOCS / "getting-started.md").read_text()
+    m = ethogram.load(DOCS / "first.yaml")
+    summary = run_summary(ethogram.run(m), m.model.world.dt)
+    assert summary.replace("\n\n", "\n") in guide.replace("\n\n", "\n")
+    m2 = ethogram.load(
+        DOCS / "first.yaml", ["agents.rover.max_speed=2", "world.places.shed=[26,4]"]
+    )
+    summary = run_summary(ethogram.run(m2), m2.model.world.dt)
+    assert summary.replace("\n\n", "\n") in guide.replace("\n\n", "\n")
+    r = ethogram.run("intercept", seed=1)
+    assert run_summary(r, 0.1).replace("\n\n", "\n") in guide.replace("\n\n", "\n")
