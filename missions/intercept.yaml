@@ -25,7 +25,7 @@ world:
   size: [100, 100]          # m
   dt: 0.1                   # s per tick: 300 ticks are 30 s
   obstacles:
-    field: {region: [[10, 40], [90, 60]], coverage: 0.10, radius: [0.5, 1.5]}
+    field: {region: [[10, 40], [90, 60]], coverage: 0.10, radius: [1.0, 2.0]}
   roads:
     main: {points: [[0, 70], [100, 70]], width: 4}
 
@@ -33,6 +33,8 @@ agents:
   tank:
     radius: 1.0
     max_speed: 1.0          # m/s
+    mass: 20                # kg: the mine cannot shove it
+    traction: 1000          # N: the same acceleration as the mine
     start: [5, 70]
     heading: 0
     sensor: {range: 5}
@@ -81,3 +83,19 @@ fsa:
           - {if: AT_END, to: ARRIVED}
       STOPPED: {run: HALT, final: true}
       ARRIVED: {run: HALT, final: true}
+
+# The paper's learning task: the mine's transitions are learned, the tank keeps its FSA.
+#   ethogram learn intercept --seed 1
+learn:
+  agent: mine
+  triggers: [NEAR, CAN_INTERCEPT]       # state bits, NEAR high: "10" = near, not interceptible
+  actions: [WAIT, INTERCEPT, TERMINATE]
+  reward:
+    - {action: TERMINATE, if: NEAR, value: 10}
+  scenarios: 200
+  ticks: 300
+  # gamma 0.9, alpha 1.0 x 0.99 and epsilon 0.5 x 0.99 per update, Q uniform in [0, 1) and the
+  # paper's terminal semantics are the defaults.
+  policies:                            # the paper's two successful policies
+    lie_in_wait: {"00": WAIT, "01": INTERCEPT, "10": TERMINATE, "11": TERMINATE}
+    patrol: {"00": INTERCEPT, "01": INTERCEPT, "10": TERMINATE, "11": TERMINATE}

@@ -1,0 +1,203 @@
+"""The Q coordinator: a Q-table over the trigger vector picks the agent's running action.
+
+It replaces the hand-drawn transitions of one agent's FSA. Per tick:
+
+1. The state triggers are evaluated into the trigger bits (every tick: they form the state).
+2. At a decision point the table is queried: the pending decision is updated with the reward
+   earned since, and the next action is chosen (epsilon-greedy). Decision points
+   (``decide``): ``on_change`` (the paper) when the bits differ from the last tick's or a reward
+   arrived on the last tick; ``on_change_or_timeout`` also after ``action_timeout`` ticks
+   without a decision; ``every_tick``. The first tick of a scenario is always one.
+3. The chosen action (an assemblage or a sub-FSA) runs; a new action is entered (its effects
+   fire, a sub-FSA restarts), the same one keeps running.
+4. The reward terms are evaluated for this tick's action and percept and accumulated.
+
+The state is the bits alone (``state: bits``, ``2^k`` states) or the bits with the running
+action (``bits_and_action``, ``2^k x |A|`` states, as MissionLab's QLEARN: the action at the start
+of a scenario counts as the first action).
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from ethogram.assemblages import Vector
+from ethogram.learner.qlearning import QLearner
+from ethogram.learner.reward import RewardSpec
+from ethogram.missions.fsa import Behaviour, Transition
+from ethogram.sim.percept import Percept
+from ethogram.triggers import TriggerVector
+
+__all__ = ["Decision", "QCoordinator", "ScenarioStats"]
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """One query of the table: tick, state, action chosen, whether it explored."""
+
+    tick: int
+    state: int
+    action: int
+    explored: bool
+
+
+@dataclass
+class ScenarioStats:
+    """What one scenario did to the table."""
+
+    reward: float = 0.0
+    rewarded: bool = False
+    decisions: int = 0
+    updates: int = 0
+    policy_changes: int = 0
+    log: list[Decision] = field(default_factory=list)
+
+
+class QCoordinator:
+    """A :class:`~ethogram.missions.fsa.Behaviour` choosing among ``actions`` by a Q-table."""
+
+    name = "Q"
+
+    def __init__(
+        self,
+        vector: TriggerVector,
+        actions: Sequence[Behaviour],
+        action_names: Sequence[str],
+        reward: RewardSpec,
+        learner: QLearner,
+        *,
+        with_action: bool = False,
+        decide: str = "on_change",
+        timeout: int | None = None,
+        log: list[Transition] | None = None,
+    ) -> None:
+        self.vector = vector
+        self.actions = list(actions)
+        self.action_names = list(action_names)
+        self.reward = reward
+        self.learner = learner
+        self.with_action = with_action
+        self.every_tick = decide == "every_tick"
+        self.timeout = timeout if decide == "on_change_or_timeout" else None
+        self.log = log if log is not None else []
+        #: Set per scenario by :meth:`begin`: the exploration stream (None: greedy, no learning).
+        self.rng: random.Random | None = None
+        self.learning = True
+        self.stats = ScenarioStats()
+        self._reset_scenario()
+
+    @property
+    def n_states(self) -> int:
+        return self.vector.size * (len(self.actions) if self.with_action else 1)
+
+    def state_of(self, bits: int, action: int) -> int:
+        return bits * len(self.actions) + action if self.with_action else bits
+
+    def label(self, state: int) -> str:
+        """A state as the paper writes it: the bits (``"10"``), with the action if part of it."""
+        if self.with_action:
+            bits, a = divmod(state, len(self.actions))
+            return f"{self.vector.label(bits)}/{self.action_names[a]}"
+        return self.vector.label(state)
+
+    # -- a scenario ---------------------------------------------------------------------------
+    def begin(self, rng: random.Random | None, learning: bool = True) -> None:
+        """Prepare a scenario: ``rng`` explores (None: greedy); ``learning`` updates the table."""
+        self.rng = rng
+        self.learning = learning
+        self.stats = ScenarioStats()
+        self._reset_scenario()
+
+    def _reset_scenario(self) -> None:
+        self.current = 0
+        self.s_dec = -1
+        self.acc = 0.0
+        self.tau = 0
+        self.bits_last = -1
+        self.reward_flag = False
+        self.started = False
+
+    def enter(self, p: Percept) -> None:
+        """The scenario's first tick (the agent controller calls this before ``act``)."""
+        self.vector.reset(p)
+        self._reset_scenario()
+
+    def act(self, p: Percept) -> Vector:
+        bits = self.vector.bits(p)
+        if (
+            not self.started
+            or self.every_tick
+            or bits != self.bits_last
+            or self.reward_flag
+            or (self.timeout is not None and self.tau >= self.timeout)
+        ):
+            self._decide(p, self.state_of(bits, self.current))
+        self.bits_last = bits
+        behaviour = self.actions[self.current]
+        v = behaviour.act(p)
+        r, positive, ender = self.reward(p, self.current)
+        if r != 0.0:
+            self.stats.reward += r
+            self.acc += self.learner.gamma**self.tau * r if self.learner.per_tick else r
+            if positive:
+                self.stats.rewarded = True
+            if ender is not None:
+                p.request("end_scenario", reason=f"reward '{ender.label}' ended the scenario")
+        self.reward_flag = r != 0.0
+        self.tau += 1
+        return v
+
+    def _decide(self, p: Percept, s: int) -> None:
+        L = self.learner
+        st = self.stats
+        if self.started and self.learning:
+            self._update(s)
+        a, explored = L.choose(s, self.rng)
+        st.decisions += 1
+        st.log.append(Decision(p.tick, s, a, explored))
+        if not self.started or a != self.current:
+            if self.started:
+                self.log.append(
+                    (p.tick, self.action_names[self.current], self.action_names[a], self.label(s))
+                )
+            self.current = a
+            self.actions[a].enter(p)
+        self.started = True
+        self.s_dec = s
+        self.acc = 0.0
+        self.tau = 0
+
+    def _update(self, s_next: int | None) -> None:
+        if self.s_dec < 0:
+            return
+        changed = self.learner.update(self.s_dec, self.current, self.acc, max(self.tau, 1), s_next)
+        self.stats.updates += 1
+        if changed:
+            self.stats.policy_changes += 1
+
+    def finish(self, terminal: bool) -> None:
+        """The scenario is over: update the last decision. ``terminal`` when the task ended (the
+        final action ran, the agent is gone); otherwise the tick limit cut it short."""
+        if not self.started or not self.learning:
+            return
+        last = self.state_of(self.bits_last, self.current) if self.bits_last >= 0 else self.s_dec
+        L = self.learner
+        if terminal:
+            self._update(None if L.absorbing else last)
+        elif L.truncation_bootstrap:
+            self._update(last)
+        L.end_scenario()
+        self.started = False
+
+    @property
+    def finished(self) -> bool:
+        return False
+
+    @property
+    def state_path(self) -> str:
+        b = self.actions[self.current]
+        inner = getattr(b, "state_path", None)
+        name = self.action_names[self.current]
+        return f"{name}/{inner.split('/')[-1]}" if inner and inner != name else name

@@ -1,0 +1,184 @@
+"""A learned policy as a plain FSA mission that runs without the learner.
+
+With ``state: bits`` the FSA has one state per action the policy uses, plus ``START`` whose
+transitions pick the first action on the first tick; from the state running action ``a`` a
+transition leads to ``b`` when the trigger bits are in the set the policy maps to ``b``. The
+guards are minimised sums of products (``NEAR`` rather than ``NEAR and CAN_INTERCEPT or NEAR and
+not CAN_INTERCEPT``). The FSA then switches exactly when the learner's greedy policy would: the
+learner decides when the bits change, and picks the action the FSA moves to.
+
+With ``state: bits_and_action`` the policy depends on the running action, so the FSA has a state
+per (action, bits) pair and moves when the bits change, to the action the policy gives for the
+new bits and the running action.
+
+The export is exact when the state triggers are stateless; entering an FSA state restarts
+stateful triggers (Wait, debounce...), which the learner never does.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+from collections.abc import Sequence
+from typing import Any
+
+import yaml
+
+__all__ = ["minimise", "policy_fsa", "policy_mission", "policy_yaml"]
+
+
+def _implicant(cube: tuple[int | None, ...], names: Sequence[str]) -> str:
+    lits = []
+    for v, n in zip(cube, names, strict=True):
+        if v == 1:
+            lits.append(n)
+        elif v == 0:
+            lits.append(f"not {n}")
+    return " and ".join(lits) if lits else "ALWAYS"
+
+
+def minimise(minterms: set[int], k: int) -> list[tuple[int | None, ...]]:
+    """Prime implicants covering ``minterms`` of ``k`` bits (Quine-McCluskey, greedy cover).
+
+    A cube is a tuple over the bits, high bit first: 1, 0, or None (either).
+    """
+    if not minterms:
+        return []
+    cubes = {tuple((m >> (k - 1 - i)) & 1 for i in range(k)) for m in minterms}
+    primes: set[tuple[int | None, ...]] = set()
+    current: set[tuple[int | None, ...]] = set(cubes)
+    while current:
+        merged: set[tuple[int | None, ...]] = set()
+        used: set[tuple[int | None, ...]] = set()
+        for a, b in itertools.combinations(sorted(current, key=str), 2):
+            diff = [i for i in range(k) if a[i] != b[i]]
+            if len(diff) == 1 and a[diff[0]] is not None and b[diff[0]] is not None:
+                c = list(a)
+                c[diff[0]] = None
+                merged.add(tuple(c))
+                used.update((a, b))
+        primes |= current - used
+        current = merged
+
+    def covers(cube: tuple[int | None, ...], m: int) -> bool:
+        return all(v is None or v == (m >> (k - 1 - i)) & 1 for i, v in enumerate(cube))
+
+    left = set(minterms)
+    chosen: list[tuple[int | None, ...]] = []
+    order = sorted(primes, key=lambda c: (-sum(v is None for v in c), str(c)))
+    while left:
+        best = max(order, key=lambda c: sum(covers(c, m) for m in left))
+        chosen.append(best)
+        left -= {m for m in left if covers(best, m)}
+    return chosen
+
+
+def _guard(minterms: set[int], names: Sequence[str]) -> str:
+    k = len(names)
+    if len(minterms) == 1 << k:
+        return "ALWAYS"
+    terms = [_implicant(c, names) for c in minimise(minterms, k)]
+    if len(terms) == 1:
+        return terms[0]
+    return " or ".join(f"({t})" if " and " in t else t for t in terms)
+
+
+def _fresh(name: str, taken: set[str]) -> str:
+    while name in taken:
+        name += "_"
+    taken.add(name)
+    return name
+
+
+def policy_fsa(
+    policy: Sequence[int],
+    actions: Sequence[str],
+    names: Sequence[str],
+    with_action: bool,
+    always: str,
+) -> dict[str, Any]:
+    """The FSA (as mission data) that runs ``policy``: for ``state: bits`` ``policy[bits]``, for
+    ``bits_and_action`` ``policy[bits * |A| + running]``. ``always`` names an Immediate trigger."""
+    k = len(names)
+    n = len(actions)
+
+    def g(ms: set[int]) -> str:
+        return _guard(ms, names).replace("ALWAYS", always)
+
+    states: dict[str, Any] = {}
+    if not with_action:
+        used = sorted(set(policy), key=policy.index)
+        taken = {actions[a] for a in used}
+        start = _fresh("START", taken)
+        by_target = {b: {s for s in range(1 << k) if policy[s] == b} for b in used}
+        states[start] = {"go": [{"if": g(by_target[b]), "to": actions[b]} for b in used]}
+        for a in used:
+            go = [{"if": g(by_target[b]), "to": actions[b]} for b in used if b != a]
+            states[actions[a]] = (
+                {"run": actions[a], "go": go} if go else {"run": actions[a], "final": True}
+            )
+        return {"start": start, "states": states}
+
+    def sname(a: int, bits: int) -> str:
+        return f"{actions[a]}_{format(bits, f'0{k}b')}"
+
+    taken: set[str] = set()
+    start = _fresh("START", {sname(a, b) for a in range(n) for b in range(1 << k)})
+    # The first decision is made with the first action "running" (as in the learner).
+    first = {b: policy[b * n + 0] for b in range(1 << k)}
+    states[start] = {"go": [{"if": g({b}), "to": sname(first[b], b)} for b in range(1 << k)]}
+    reach = {(first[b], b) for b in range(1 << k)}
+    todo = list(reach)
+    while todo:
+        a, bits = todo.pop()
+        for nb in range(1 << k):
+            if nb == bits:
+                continue
+            nxt = (policy[nb * n + a], nb)
+            if nxt not in reach:
+                reach.add(nxt)
+                todo.append(nxt)
+    for a, bits in sorted(reach):
+        go = [
+            {"if": g({nb}), "to": sname(policy[nb * n + a], nb)}
+            for nb in range(1 << k)
+            if nb != bits
+        ]
+        states[sname(a, bits)] = {"run": actions[a], "go": go}
+    del taken
+    return {"start": start, "states": states}
+
+
+def policy_mission(
+    data: dict[str, Any], agent: str, fsa: dict[str, Any], fsa_name: str = "learned"
+) -> dict[str, Any]:
+    """A copy of the mission ``data`` with the ``learn`` block removed and ``agent`` running
+    ``fsa`` (added under a fresh name)."""
+    doc = copy.deepcopy(data)
+    doc.pop("learn", None)
+    name = _fresh(fsa_name, set(doc.get("fsa", {})))
+    doc.setdefault("fsa", {})[name] = fsa
+    doc["agents"][agent]["fsa"] = name
+    # An FSA that only the learning agent used would be left unused: drop it.
+    users = {a.get("fsa") for a in doc["agents"].values()}
+    for f in list(doc["fsa"]):
+        if f != name and f not in users and not _runs(doc, f):
+            del doc["fsa"][f]
+    return doc
+
+
+def _runs(doc: dict[str, Any], fsa: str) -> bool:
+    """Whether any remaining FSA runs ``fsa`` as a sub-FSA."""
+    return any(
+        st.get("run") == fsa
+        for f, spec in doc["fsa"].items()
+        if f != fsa
+        for st in spec.get("states", {}).values()
+    )
+
+
+def policy_yaml(doc: dict[str, Any], header: str) -> str:
+    """The mission as YAML with a comment header."""
+    lines = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
+    body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100)
+    return lines + body

@@ -1,0 +1,458 @@
+"""A learning session: scenarios of a mission in which one agent's Q coordinator learns.
+
+A session is a pure function of the mission, its overrides and the seed: the Q-table starts from
+``stream(seed, "q-init")``, scenario ``k`` explores with ``stream(seed, "explore", k)`` and its
+world runs as episode ``k``. So a session checkpointed after any scenario and resumed gives exactly
+the result of an uninterrupted one, in any process.
+
+Outputs (``out`` folder), each written atomically (a temporary file, then a rename):
+
+- ``session.json``: the checkpoint (mission text and overrides, seed, learner state, metrics).
+- ``metrics.csv``: one row per scenario: reward, rewarded, ticks, decisions, policy changes,
+  alpha, epsilon, outcome and every Q value.
+- ``q.json``: the final Q-table and policy, by state label and action name.
+- ``policy.yaml``: the learned policy as a plain FSA mission (see :mod:`ethogram.learner.export`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ethogram.learner.coordinator import QCoordinator
+from ethogram.learner.export import policy_fsa, policy_mission, policy_yaml
+from ethogram.learner.qlearning import QLearner
+from ethogram.learner.qtable import QTable
+from ethogram.learner.reward import RewardSpec, RewardTerm
+from ethogram.missions.errors import Diagnostic, MissionError, Origin
+from ethogram.missions.guards import parse_guard, render
+from ethogram.missions.loader import Mission, loads
+from ethogram.missions.runtime import Runtime
+from ethogram.sim import rng
+
+__all__ = ["LearnResult", "ScenarioRow", "Session", "atomic_write"]
+
+CHECKPOINT_VERSION = 1
+
+
+def atomic_write(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` so a crash leaves either the old file or the new one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+@dataclass
+class ScenarioRow:
+    """The metrics of one scenario (a row of metrics.csv)."""
+
+    scenario: int
+    reward: float
+    rewarded: bool
+    ticks: int
+    decisions: int
+    policy_changes: int
+    alpha: float
+    epsilon: float
+    outcome: str
+    q: list[float]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "reward": self.reward,
+            "rewarded": self.rewarded,
+            "ticks": self.ticks,
+            "decisions": self.decisions,
+            "policy_changes": self.policy_changes,
+            "alpha": self.alpha,
+            "epsilon": self.epsilon,
+            "outcome": self.outcome,
+            "q": self.q,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ScenarioRow:
+        return cls(**d)
+
+
+@dataclass
+class LearnResult:
+    """The outcome of a session (``ethogram learn --json`` prints :meth:`as_dict`)."""
+
+    mission: str
+    seed: int
+    scenarios: int
+    states: list[str]
+    actions: list[str]
+    triggers: list[str]
+    q: list[list[float]]
+    policy: list[int]
+    converged_at: int | None
+    rewarded: int
+    rows: list[ScenarioRow]
+    out: Path | None
+    matches: list[str] = field(default_factory=list)
+    wall_time: float = 0.0
+
+    def policy_map(self) -> dict[str, str]:
+        return {s: self.actions[a] for s, a in zip(self.states, self.policy, strict=True)}
+
+    def q_map(self) -> dict[str, dict[str, float]]:
+        return {
+            s: dict(zip(self.actions, row, strict=True))
+            for s, row in zip(self.states, self.q, strict=True)
+        }
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "mission": self.mission,
+            "seed": self.seed,
+            "scenarios": self.scenarios,
+            "triggers": self.triggers,
+            "actions": self.actions,
+            "policy": self.policy_map(),
+            "q": self.q_map(),
+            "converged_at": self.converged_at,
+            "rewarded": self.rewarded,
+            "matches": self.matches,
+            "out": str(self.out) if self.out is not None else None,
+            "wall_time": round(self.wall_time, 3),
+        }
+
+
+def convergence(rows: list[ScenarioRow], total: int) -> int | None:
+    """The scenario after which the policy never changed again (0 if it never changed), or
+    ``None`` when it still changed in the last scenario of the session."""
+    last = 0
+    for r in rows:
+        if r.policy_changes:
+            last = r.scenario
+    if last == total:
+        return None
+    return last
+
+
+class Session:
+    """A learning session over ``mission``'s ``learn`` block (see the module docstring)."""
+
+    def __init__(
+        self,
+        mission: Mission,
+        seed: int | None = None,
+        *,
+        scenarios: int | None = None,
+        ticks: int | None = None,
+        out: Path | None = None,
+        checkpoint_every: int = 25,
+    ) -> None:
+        learn = mission.model.learn
+        if learn is None:
+            raise MissionError(
+                [
+                    Diagnostic(
+                        Origin(mission.path, 0, 0),
+                        (),
+                        f"mission '{mission.name}' has no 'learn' block: nothing to learn",
+                        code="learn",
+                    )
+                ]
+            )
+        self.mission = mission
+        self.learn = learn
+        self.seed = int(mission.model.seed if seed is None else seed)
+        self.scenarios = int(learn.scenarios if scenarios is None else scenarios)
+        self.ticks = int(learn.ticks if ticks is None else ticks)
+        self.out = Path(out) if out is not None else None
+        self.checkpoint_every = max(1, checkpoint_every)
+        self.runtime = Runtime(mission, self.seed)
+        self.agent_index = list(mission.model.agents).index(learn.agent)
+        self.coordinator = self._coordinator()
+        self.rows: list[ScenarioRow] = []
+
+    # -- building ---------------------------------------------------------------------------
+    def _coordinator(self) -> QCoordinator:
+        learn = self.learn
+        b = self.runtime.builders[learn.agent]
+        from ethogram.triggers import TriggerVector
+
+        vector = TriggerVector(learn.triggers, [b.triggers[t] for t in learn.triggers])
+        actions = [b.behaviour(a, f"{a}/") for a in learn.actions]
+        terms = []
+        for item in learn.reward:
+            label = f"{item.value:g}" + (f" for {item.action}" if item.action else "")
+            guard = None
+            if item.if_ is not None:
+                node = parse_guard(item.if_)
+                guard = b.guard(node, None)
+                label += f" if {render(node)}"
+            act = learn.actions.index(item.action) if item.action is not None else None
+            terms.append(RewardTerm(act, guard, float(item.value), item.end, label))
+        with_action = learn.state == "bits_and_action"
+        n_states = vector.size * (len(actions) if with_action else 1)
+        q = QTable.uniform(n_states, len(actions), rng.stream(self.seed, "q-init"), *learn.q_init)
+        learner = QLearner(
+            q=q,
+            gamma=learn.gamma,
+            alpha=learn.alpha,
+            alpha_decay=learn.alpha_decay,
+            epsilon=learn.epsilon,
+            epsilon_decay=learn.epsilon_decay,
+            alpha_per_update=learn.alpha_decay_on == "update",
+            epsilon_per_update=learn.epsilon_decay_on == "update",
+            per_tick=learn.discount == "per_tick",
+            absorbing=learn.terminal == "absorbing",
+            truncation_bootstrap=learn.truncation == "bootstrap",
+        )
+        coord = QCoordinator(
+            vector,
+            actions,
+            learn.actions,
+            RewardSpec(terms),
+            learner,
+            with_action=with_action,
+            decide=learn.decide,
+            timeout=learn.action_timeout,
+            log=b.log,
+        )
+        self.runtime.controllers[self.agent_index] = b.controller(coord)
+        return coord
+
+    @property
+    def learner(self) -> QLearner:
+        return self.coordinator.learner
+
+    @property
+    def states(self) -> list[str]:
+        return [self.coordinator.label(s) for s in range(self.coordinator.n_states)]
+
+    # -- running ----------------------------------------------------------------------------
+    def run_scenario(self, k: int, *, learning: bool = True, explore: bool = True) -> Any:
+        """Scenario ``k`` (0-based): returns the run's :class:`RunResult`."""
+        c = self.coordinator
+        c.begin(rng.stream(self.seed, "explore", k) if explore else None, learning)
+        result = self.runtime.run(episode=k, ticks=self.ticks)
+        agent = self.runtime.world.agents[self.agent_index]
+        terminal = result.outcome != "timeout" or not agent.active
+        c.finish(terminal)
+        return result
+
+    def run(self, progress: Callable[[ScenarioRow, Session], None] | None = None) -> LearnResult:
+        """Run the remaining scenarios, checkpointing; returns the session's result."""
+        t0 = time.perf_counter()
+        L = self.learner
+        for k in range(len(self.rows), self.scenarios):
+            result = self.run_scenario(k)
+            st = self.coordinator.stats
+            row = ScenarioRow(
+                k + 1,
+                st.reward,
+                st.rewarded,
+                result.ticks,
+                st.decisions,
+                st.policy_changes,
+                L.alpha,
+                L.epsilon,
+                result.outcome,
+                L.q.flat(),
+            )
+            self.rows.append(row)
+            if progress is not None:
+                progress(row, self)
+            if self.out is not None and (k + 1) % self.checkpoint_every == 0:
+                self.checkpoint()
+        res = self.result(time.perf_counter() - t0)
+        if self.out is not None:
+            self.checkpoint()
+            self.write_outputs(res)
+        return res
+
+    def result(self, wall: float = 0.0) -> LearnResult:
+        L = self.learner
+        policy = L.q.policy()
+        pol_map = {s: self.learn.actions[a] for s, a in zip(self.states, policy, strict=True)}
+        matches = [
+            name
+            for name, ref in self.learn.policies.items()
+            if all(pol_map.get(s) == a for s, a in ref.items())
+        ]
+        return LearnResult(
+            mission=self.mission.name,
+            seed=self.seed,
+            scenarios=len(self.rows),
+            states=self.states,
+            actions=list(self.learn.actions),
+            triggers=list(self.learn.triggers),
+            q=[list(r) for r in L.q.rows],
+            policy=policy,
+            converged_at=convergence(self.rows, self.scenarios),
+            rewarded=sum(r.rewarded for r in self.rows),
+            rows=list(self.rows),
+            out=self.out,
+            matches=matches,
+            wall_time=wall,
+        )
+
+    # -- files ------------------------------------------------------------------------------
+    def checkpoint(self) -> None:
+        """Write session.json and metrics.csv (atomically)."""
+        assert self.out is not None
+        state = {
+            "version": CHECKPOINT_VERSION,
+            "mission": {
+                "name": self.mission.name,
+                "path": self.mission.path,
+                "text": self.mission.source.text,
+                "overrides": list(self.mission.overrides),
+            },
+            "seed": self.seed,
+            "scenarios": self.scenarios,
+            "ticks": self.ticks,
+            "done": len(self.rows),
+            "learner": self.learner.state(),
+            "rows": [r.as_dict() for r in self.rows],
+        }
+        atomic_write(self.out / "session.json", json.dumps(state))
+        atomic_write(self.out / "metrics.csv", self.metrics_csv())
+
+    def metrics_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        qcols = [f"Q[{s},{a}]" for s in self.states for a in self.learn.actions]
+        w.writerow(
+            [
+                "scenario",
+                "reward",
+                "rewarded",
+                "ticks",
+                "decisions",
+                "policy_changes",
+                "alpha",
+                "epsilon",
+                "outcome",
+                *qcols,
+            ]
+        )
+        for r in self.rows:
+            w.writerow(
+                [
+                    r.scenario,
+                    repr(r.reward),
+                    int(r.rewarded),
+                    r.ticks,
+                    r.decisions,
+                    r.policy_changes,
+                    repr(r.alpha),
+                    repr(r.epsilon),
+                    r.outcome,
+                    *map(repr, r.q),
+                ]
+            )
+        return buf.getvalue()
+
+    def write_outputs(self, res: LearnResult) -> None:
+        assert self.out is not None
+        q = {
+            "triggers": res.triggers,
+            "actions": res.actions,
+            "states": res.states,
+            "q": res.q_map(),
+            "policy": res.policy_map(),
+            "converged_at": res.converged_at,
+        }
+        atomic_write(self.out / "q.json", json.dumps(q, indent=1))
+        atomic_write(self.out / "policy.yaml", self.policy_yaml(res))
+
+    def policy_yaml(self, res: LearnResult) -> str:
+        """The learned policy as a mission file (see :mod:`ethogram.learner.export`)."""
+        data = self.mission.source.data
+        always = "ALWAYS"
+        while always in data.get("triggers", {}):
+            always += "_"
+        fsa = policy_fsa(
+            res.policy, res.actions, res.triggers, self.learn.state == "bits_and_action", always
+        )
+        doc = policy_mission(data, self.learn.agent, fsa, f"learned_{self.learn.agent}")
+        if any(
+            always in str(g.get("if")) for st in fsa["states"].values() for g in st.get("go", [])
+        ):
+            doc["triggers"][always] = {"use": "Immediate"}
+        header = (
+            f"{res.mission}: the policy '{self.learn.agent}' learned ({res.scenarios} scenarios, "
+            f"seed {res.seed}), as a plain FSA.\n"
+            f"Converged at scenario {res.converged_at}; rewarded in {res.rewarded} scenarios.\n"
+            "Run it without the learner: ethogram run policy.yaml\n\n"
+            + "\n".join(f"{s}: {a}" for s, a in res.policy_map().items())
+        )
+        return policy_yaml(doc, header)
+
+    @classmethod
+    def resume(cls, out: Path, scenarios: int | None = None, checkpoint_every: int = 25) -> Session:
+        """The session checkpointed in ``out``, ready to run its remaining scenarios."""
+        path = Path(out) / "session.json"
+        try:
+            state = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise MissionError(
+                [
+                    Diagnostic(
+                        Origin(str(out), 0, 0),
+                        (),
+                        "no session.json here: nothing to resume",
+                        code="resume",
+                    )
+                ]
+            ) from None
+        except (OSError, json.JSONDecodeError) as e:
+            raise MissionError(
+                [
+                    Diagnostic(
+                        Origin(str(path), 0, 0),
+                        (),
+                        f"cannot read the checkpoint: {e}",
+                        code="resume",
+                    )
+                ]
+            ) from None
+        if state.get("version") != CHECKPOINT_VERSION:
+            raise MissionError(
+                [
+                    Diagnostic(
+                        Origin(str(path), 0, 0),
+                        (),
+                        f"checkpoint version {state.get('version')} is not {CHECKPOINT_VERSION}",
+                        code="resume",
+                    )
+                ]
+            )
+        m = state["mission"]
+        mission = loads(m["text"], m["path"], m["overrides"])
+        s = cls(
+            mission,
+            state["seed"],
+            scenarios=scenarios or state["scenarios"],
+            ticks=state["ticks"],
+            out=Path(out),
+            checkpoint_every=checkpoint_every,
+        )
+        s.learner.restore(state["learner"])
+        s.rows = [ScenarioRow.from_dict(r) for r in state["rows"]]
+        return s
