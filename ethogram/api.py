@@ -9,14 +9,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ethogram.missions.loader import Mission
 from ethogram.missions.loader import load as _load
 from ethogram.missions.runtime import RunResult, Runtime
 
-__all__ = ["load", "run"]
+if TYPE_CHECKING:
+    from ethogram.learner.session import LearnResult, ScenarioRow, Session
+
+__all__ = ["learn", "load", "resume", "run"]
 
 
 def load(mission: str | Path, overrides: Iterable[str] = ()) -> Mission:
@@ -39,9 +43,52 @@ def run(
 
     ``seed`` defaults to the mission's ``seed``; ``ticks`` to its ``ticks``.
     """
+    return Runtime(_mission(mission, overrides), seed).run(ticks=ticks)
+
+
+def _mission(mission: Mission | str | Path, overrides: Iterable[str]) -> Mission:
     overrides = tuple(overrides)
     if isinstance(mission, Mission):
-        m = mission.replace(overrides) if overrides else mission
-    else:
-        m = _load(mission, overrides)
-    return Runtime(m, seed).run(ticks=ticks)
+        return mission.replace(overrides) if overrides else mission
+    return _load(mission, overrides)
+
+
+def learn(
+    mission: Mission | str | Path = "intercept",
+    *,
+    seed: int | None = None,
+    scenarios: int | None = None,
+    ticks: int | None = None,
+    overrides: Iterable[str] = (),
+    out: str | Path | None = None,
+    progress: Callable[[ScenarioRow, Session], None] | None = None,
+) -> LearnResult:
+    """Learn the transitions of the agent named in the mission's ``learn:`` block.
+
+    ``seed`` defaults to the mission's, ``scenarios`` and ``ticks`` to the learn block's. With
+    ``out`` the session checkpoints there and writes its outputs (see
+    :mod:`ethogram.learner.session`). ``progress`` is called after every scenario.
+    """
+    from ethogram.learner.session import Session
+
+    s = Session(
+        _mission(mission, overrides),
+        seed,
+        scenarios=scenarios,
+        ticks=ticks,
+        out=Path(out) if out is not None else None,
+    )
+    return s.run(progress)
+
+
+def resume(
+    out: str | Path,
+    *,
+    scenarios: int | None = None,
+    progress: Callable[[ScenarioRow, Session], None] | None = None,
+) -> LearnResult:
+    """Continue the session checkpointed in ``out`` to its end (or to ``scenarios``); the result
+    is exactly that of an uninterrupted session."""
+    from ethogram.learner.session import Session
+
+    return Session.resume(Path(out), scenarios).run(progress)

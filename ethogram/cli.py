@@ -11,6 +11,7 @@ import json
 import sys
 import traceback
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from ethogram import __version__
@@ -120,6 +121,51 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--json", action="store_true", help="print one JSON object instead")
     r.set_defaults(func=cmd_run)
 
+    lp = sub.add_parser(
+        "learn",
+        parents=[common],
+        help="learn transitions with a Q-table",
+        description="Learn which assemblage the mission's learning agent runs for each trigger "
+        "vector, from the reward in its learn: block (Martinson, Stoytchev and Arkin 2002). "
+        "With no mission, learns the bundled intercept.",
+    )
+    lp.add_argument("mission", metavar="FILE_OR_NAME", nargs="?", default=None)
+    lp.add_argument(
+        "--seed", type=_seed, default=None, help="the session's seed (default: the mission's seed)"
+    )
+    lp.add_argument(
+        "--scenarios",
+        type=_positive_int,
+        default=None,
+        help="scenarios (default: the learn block's, 200 for intercept)",
+    )
+    lp.add_argument(
+        "--ticks",
+        type=_positive_int,
+        default=None,
+        help="tick limit per scenario (default: the learn block's)",
+    )
+    lp.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        type=_override,
+        metavar="KEY=VALUE",
+        help="override a value by its dotted path (repeatable)",
+    )
+    lp.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="output folder (default: a new folder under runs/)",
+    )
+    lp.add_argument(
+        "--resume", default=None, metavar="DIR", help="continue the session checkpointed in DIR"
+    )
+    lp.add_argument("--json", action="store_true", help="print one JSON object instead")
+    lp.set_defaults(func=cmd_learn)
+
     g = sub.add_parser(
         "graph",
         parents=[common],
@@ -185,6 +231,140 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(json.dumps(result.as_dict()))
     else:
         print(run_summary(result, m.model.world.dt))
+    return EXIT_OK
+
+
+def _new_out(mission: str, seed: int) -> Path:
+    import time
+
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    base = Path("runs") / f"{mission}-{stamp}-seed{seed}"
+    out, i = base, 1
+    while out.exists():
+        i += 1
+        out = base.with_name(f"{base.name}-{i}")
+    return out
+
+
+class _Progress:
+    """Progress of a learning session on stderr: a bar on a terminal, else a line per tenth."""
+
+    def __init__(self, total: int, done: int = 0) -> None:
+        self.total = total
+        self.tty = sys.stderr.isatty()
+        self.every = max(1, total // 10)
+        self.recent: list[bool] = []
+        self.changes = 0
+        self.bar: Any = None
+        if self.tty:
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeRemainingColumn,
+            )
+
+            self.bar = Progress(
+                TextColumn("learning"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.fields[info]}"),
+                TimeRemainingColumn(),
+                transient=True,
+                console=_stderr_console(),
+            )
+            self.task = self.bar.add_task("learn", total=total, completed=done, info="")
+            self.bar.start()
+
+    def __call__(self, row: Any, session: Any) -> None:
+        self.recent = ([*self.recent, bool(row.rewarded)])[-20:]
+        self.changes += row.policy_changes
+        rate = sum(self.recent) / len(self.recent)
+        info = (
+            f"reward rate {rate:.2f} (last {len(self.recent)})  epsilon {row.epsilon:.3f}  "
+            f"alpha {row.alpha:.3f}  policy changes {self.changes}"
+        )
+        if self.bar is not None:
+            self.bar.update(self.task, completed=row.scenario, info=info)
+        elif row.scenario % self.every == 0 or row.scenario == self.total:
+            print(
+                f"scenario {row.scenario:>{len(str(self.total))}}/{self.total}  {info}",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def _stderr_console() -> Any:
+    from rich.console import Console
+
+    return Console(stderr=True)
+
+
+def cmd_learn(args: argparse.Namespace) -> int:
+    from ethogram.learner.session import Session
+    from ethogram.report import learn_summary, policy_table
+
+    if args.resume is not None:
+        clash = [
+            f
+            for f, v in (
+                ("FILE_OR_NAME", args.mission),
+                ("--seed", args.seed),
+                ("--ticks", args.ticks),
+                ("--set", args.overrides),
+                ("--out", args.out),
+            )
+            if v
+        ]
+        if clash:
+            raise UsageError(
+                f"--resume takes the mission and its options from the checkpoint; "
+                f"drop {', '.join(clash)}"
+            )
+        session = Session.resume(Path(args.resume), args.scenarios)
+    else:
+        m = _load(args.mission or "intercept", args.overrides)
+        _print_warnings(m)
+        if m.model.learn is None:
+            raise UsageError(
+                f"mission '{m.name}' has no learn: block, so there is nothing to "
+                "learn (see docs/learning.md)"
+            )
+        seed = int(m.model.seed if args.seed is None else args.seed)
+        out = Path(args.out) if args.out is not None else _new_out(m.name, seed)
+        if (out / "session.json").exists():
+            raise UsageError(
+                f"--out {out} already holds a session: resume it with "
+                f"--resume {out}, or choose another folder"
+            )
+        session = Session(m, seed, scenarios=args.scenarios, ticks=args.ticks, out=out)
+    progress = _Progress(session.scenarios, len(session.rows))
+    try:
+        res = session.run(progress)
+    except KeyboardInterrupt:
+        progress.close()
+        if session.out is not None:
+            session.checkpoint()
+            print(
+                f"ethogram: interrupted after scenario {len(session.rows)}; continue with: "
+                f"ethogram learn --resume {session.out}",
+                file=sys.stderr,
+            )
+        return 130
+    progress.close()
+    if args.json:
+        print(json.dumps(res.as_dict()))
+        return EXIT_OK
+    from rich.console import Console
+
+    console = Console()
+    console.print(policy_table(res))
+    print(learn_summary(res))
     return EXIT_OK
 
 

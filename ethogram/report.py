@@ -72,3 +72,67 @@ def run_summary(r: RunResult, dt: float) -> str:
                 continue
             lines.append(f"    tick {e['tick']:>5}  {_event(e)}")
     return "\n".join(lines)
+
+
+def policy_table(res: Any) -> Any:
+    """The Q-table in the layout of the paper's Table 1: per state the trigger values, each
+    action's Q value, the best action starred (a rich Table)."""
+    from rich import box
+    from rich.table import Table
+
+    t = Table(
+        box=box.SIMPLE_HEAD,
+        title=f"Q-table after {res.scenarios} scenarios",
+        title_justify="left",
+        show_edge=False,
+    )
+    for name in res.triggers:
+        t.add_column(name)
+    with_action = any("/" in s for s in res.states)
+    if with_action:
+        t.add_column("running")
+    t.add_column("action")
+    t.add_column("Q value", justify="right")
+    t.add_column("visits", justify="right", style="dim")
+    k = len(res.triggers)
+    for i, (state, row) in enumerate(zip(res.states, res.q, strict=True)):
+        bits, _, running = state.partition("/")
+        best = res.policy[i]
+        for a, (name, v) in enumerate(zip(res.actions, row, strict=True)):
+            cells = [("True" if b == "1" else "False") if a == 0 else "" for b in bits[:k]]
+            if with_action:
+                cells.append(running if a == 0 else "")
+            star = " *" if a == best else ""
+            cells += [name + star, f"{v:.5g}", str(res.visits[i]) if a == 0 else ""]
+            t.add_row(
+                *cells, style="bold" if a == best else None, end_section=a == len(res.actions) - 1
+            )
+    return t
+
+
+def learn_summary(res: Any) -> str:
+    """The lines under the table: rewards, convergence, the policy and what it matches."""
+    n = res.scenarios
+    half = min(50, n // 2) if n >= 2 else n
+    lines = [
+        f"{res.mission}: {n} scenarios, seed {res.seed}, {res.wall_time:.2f} s",
+        f"rewarded in {res.rewarded} of {n} scenarios (first {half}: "
+        f"{res.rewarded_in(1, half)}, last {half}: {res.rewarded_in(n - half + 1, n)})",
+    ]
+    if res.converged_at is None:
+        lines.append("not converged: the policy still changed in the last scenario")
+    elif res.converged_at == 0:
+        lines.append("converged at once: the initial policy never changed")
+    else:
+        lines.append(f"converged at scenario {res.converged_at} (the policy never changed after)")
+    pol = ", ".join(f"{s} {a}" for s, a in res.policy_map().items())
+    match = f" = {', '.join(res.matches)}" if res.matches else ""
+    lines.append(f"policy: {pol}{match}")
+    if res.unvisited:
+        lines.append(
+            f"never visited: {', '.join(res.unvisited)} (rows keep their initial "
+            "random values; reference policies are matched on visited states)"
+        )
+    if res.out is not None:
+        lines.append(f"outputs: {res.out}/ (q.json, metrics.csv, policy.yaml, session.json)")
+    return "\n".join(lines)

@@ -111,7 +111,17 @@ class LearnResult:
     rows: list[ScenarioRow]
     out: Path | None
     matches: list[str] = field(default_factory=list)
+    visits: list[int] = field(default_factory=list)
     wall_time: float = 0.0
+
+    @property
+    def unvisited(self) -> list[str]:
+        """States in which the table was never queried: their rows keep their initial values."""
+        return [s for s, n in zip(self.states, self.visits, strict=True) if n == 0]
+
+    def rewarded_in(self, first: int, last: int) -> int:
+        """Rewarded scenarios among scenarios ``first`` to ``last`` (1-based, inclusive)."""
+        return sum(r.rewarded for r in self.rows if first <= r.scenario <= last)
 
     def policy_map(self) -> dict[str, str]:
         return {s: self.actions[a] for s, a in zip(self.states, self.policy, strict=True)}
@@ -134,6 +144,8 @@ class LearnResult:
             "converged_at": self.converged_at,
             "rewarded": self.rewarded,
             "matches": self.matches,
+            "visits": dict(zip(self.states, self.visits, strict=True)),
+            "unvisited": self.unvisited,
             "out": str(self.out) if self.out is not None else None,
             "wall_time": round(self.wall_time, 3),
         }
@@ -187,6 +199,8 @@ class Session:
         self.agent_index = list(mission.model.agents).index(learn.agent)
         self.coordinator = self._coordinator()
         self.rows: list[ScenarioRow] = []
+        #: Decisions made in each state over the session.
+        self.visits = [0] * self.coordinator.n_states
 
     # -- building ---------------------------------------------------------------------------
     def _coordinator(self) -> QCoordinator:
@@ -256,12 +270,23 @@ class Session:
         return result
 
     def run(self, progress: Callable[[ScenarioRow, Session], None] | None = None) -> LearnResult:
-        """Run the remaining scenarios, checkpointing; returns the session's result."""
+        """Run the remaining scenarios, checkpointing; returns the session's result.
+
+        Interrupted (KeyboardInterrupt) inside a scenario, the learner goes back to its state
+        before that scenario, so a checkpoint taken then resumes to the uninterrupted result.
+        """
         t0 = time.perf_counter()
         L = self.learner
         for k in range(len(self.rows), self.scenarios):
-            result = self.run_scenario(k)
+            before = json.loads(json.dumps(L.state()))
+            try:
+                result = self.run_scenario(k)
+            except KeyboardInterrupt:
+                L.restore(before)
+                raise
             st = self.coordinator.stats
+            for d in st.log:
+                self.visits[d.state] += 1
             row = ScenarioRow(
                 k + 1,
                 st.reward,
@@ -289,10 +314,14 @@ class Session:
         L = self.learner
         policy = L.q.policy()
         pol_map = {s: self.learn.actions[a] for s, a in zip(self.states, policy, strict=True)}
+        visited = {s for s, n in zip(self.states, self.visits, strict=True) if n}
+        # A reference policy matches on the states the agent met: a row never queried keeps its
+        # random initial values and says nothing about what was learned.
         matches = [
             name
             for name, ref in self.learn.policies.items()
-            if all(pol_map.get(s) == a for s, a in ref.items())
+            if visited & set(ref)
+            and all(pol_map.get(s) == a for s, a in ref.items() if s in visited)
         ]
         return LearnResult(
             mission=self.mission.name,
@@ -308,6 +337,7 @@ class Session:
             rows=list(self.rows),
             out=self.out,
             matches=matches,
+            visits=list(self.visits),
             wall_time=wall,
         )
 
@@ -328,6 +358,7 @@ class Session:
             "ticks": self.ticks,
             "done": len(self.rows),
             "learner": self.learner.state(),
+            "visits": self.visits,
             "rows": [r.as_dict() for r in self.rows],
         }
         atomic_write(self.out / "session.json", json.dumps(state))
@@ -455,4 +486,5 @@ class Session:
         )
         s.learner.restore(state["learner"])
         s.rows = [ScenarioRow.from_dict(r) for r in state["rows"]]
+        s.visits = list(state["visits"])
         return s

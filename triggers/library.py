@@ -172,6 +172,11 @@ class CanInterceptParams(_TargetedParams):
 class _CanIntercept(Trigger):
     __slots__ = ("at_rest", "held", "horizon", "method", "min_speed", "select", "speed")
 
+    @property
+    def stateful(self) -> bool:  # type: ignore[override]
+        # Holding a value needs every tick's reading, wherever the trigger is used.
+        return self.at_rest == "hold"
+
     def __init__(self, select, pr: CanInterceptParams) -> None:  # type: ignore[no-untyped-def]
         super().__init__()
         self.select = select

@@ -1,0 +1,87 @@
+"""Wall time of the default learning session next to a bare pymunk loop over the same world.
+
+The session is `ethogram learn intercept` as the CLI runs it (200 scenarios of at most 300 ticks,
+the mission's 10 % field), timed in-process from building the session to its result, nothing
+recorded or written. The bare figure is the throughput benchmark's bare loop (one velocity set
+and one nearest-obstacle query per agent per tick, then a step) over the same world, for the same
+number of ticks. Rounds are interleaved; medians are quoted.
+
+    python benchmarks/learning.py
+    python benchmarks/learning.py --set world.obstacles.field.coverage=0 --rounds 7
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import sys
+import time
+
+from throughput import time_bare  # benchmarks/throughput.py (the script's folder is on sys.path)
+
+import ethogram
+from ethogram.learner import Session
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mission", default="intercept")
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--set", dest="overrides", action="append", default=[])
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    mission = ethogram.load(args.mission, args.overrides)
+    load_s = time.perf_counter() - t0
+    walls, bares, ticks = [], [], 0
+    result = None
+    for _ in range(args.rounds):
+        t = time.perf_counter()
+        s = Session(mission, args.seed)
+        result = s.run()
+        walls.append(time.perf_counter() - t)
+        ticks = sum(r.ticks for r in result.rows)
+        bares.append(time_bare(s.runtime.world, ticks))
+    assert result is not None
+    wall, bare = statistics.median(walls), statistics.median(bares)
+    out = {
+        "mission": args.mission,
+        "overrides": args.overrides,
+        "scenarios": result.scenarios,
+        "ticks": ticks,
+        "load_s": round(load_s, 3),
+        "session_s": round(wall, 3),
+        "session_us_per_tick": round(wall / ticks * 1e6, 2),
+        "bare_s_same_ticks": round(bare, 3),
+        "bare_us_per_tick": round(bare / ticks * 1e6, 2),
+        "ratio": round(wall / bare, 2),
+        "rewarded": result.rewarded,
+        "max_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+        "rounds": args.rounds,
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(
+            f"{args.mission} {' '.join(args.overrides)}: {result.scenarios} scenarios, "
+            f"{ticks} ticks, {args.rounds} rounds (medians)"
+        )
+        print(f"  mission load       {out['load_s']:>7.3f} s (once)")
+        print(
+            f"  learning session   {out['session_s']:>7.3f} s   "
+            f"{out['session_us_per_tick']:>6} us/tick"
+        )
+        print(
+            f"  bare pymunk loop   {out['bare_s_same_ticks']:>7.3f} s   "
+            f"{out['bare_us_per_tick']:>6} us/tick  (same world, same ticks)"
+        )
+        print(f"  ratio              {out['ratio']:>7.2f} x")
+        print(f"  peak RSS           {out['max_rss_mb']:>7} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
