@@ -6,7 +6,8 @@ It replaces the hand-drawn transitions of one agent's FSA. Per tick:
 2. At a decision point the table is queried: the pending decision is updated with the reward
    earned since, and the next action is chosen (epsilon-greedy). Decision points
    (``decide``): ``on_change`` (the paper) when the bits differ from the last tick's or a reward
-   arrived on the last tick; ``on_change_or_timeout`` also after ``action_timeout`` ticks
+   arrived on the last tick (a term with an action or a guard paid: an unconditional per-tick
+   cost is not an arrival); ``on_change_or_timeout`` also after ``action_timeout`` ticks
    without a decision; ``every_tick``. The first tick of a scenario is always one.
 3. The chosen action (an assemblage or a sub-FSA) runs; a new action is entered (its effects
    fire, a sub-FSA restarts), the same one keeps running.
@@ -22,6 +23,7 @@ from __future__ import annotations
 import random
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from ethogram.assemblages import Vector
 from ethogram.learner.qlearning import QLearner
@@ -137,7 +139,7 @@ class QCoordinator:
         self.bits_last = bits
         behaviour = self.actions[self.current]
         v = behaviour.act(p)
-        r, positive, ender = self.reward(p, self.current)
+        r, positive, ender, event = self.reward(p, self.current)
         if r != 0.0:
             self.stats.reward += r
             self.acc += self.learner.gamma**self.tau * r if self.learner.per_tick else r
@@ -145,7 +147,7 @@ class QCoordinator:
                 self.stats.rewarded = True
             if ender is not None:
                 p.request("end_scenario", reason=f"reward '{ender.label}' ended the scenario")
-        self.reward_flag = r != 0.0
+        self.reward_flag = event
         self.tau += 1
         return v
 
@@ -194,6 +196,10 @@ class QCoordinator:
     @property
     def finished(self) -> bool:
         return False
+
+    def leaf(self) -> Any:
+        """The assemblage the chosen action runs now."""
+        return self.actions[self.current].leaf()
 
     @property
     def state_path(self) -> str:

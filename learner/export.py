@@ -12,7 +12,8 @@ per (action, bits) pair and moves when the bits change, to the action the policy
 new bits and the running action.
 
 The export is exact when the state triggers are stateless; entering an FSA state restarts
-stateful triggers (Wait, debounce...), which the learner never does.
+stateful triggers (Wait, debounce...), which the learner never does. With ``bits_and_action`` a
+sub-FSA action restarts when the bits change while it runs (the learner keeps it running).
 """
 
 from __future__ import annotations
@@ -96,9 +97,11 @@ def policy_fsa(
     names: Sequence[str],
     with_action: bool,
     always: str,
+    never: str = "NEVER",
 ) -> dict[str, Any]:
     """The FSA (as mission data) that runs ``policy``: for ``state: bits`` ``policy[bits]``, for
-    ``bits_and_action`` ``policy[bits * |A| + running]``. ``always`` names an Immediate trigger."""
+    ``bits_and_action`` ``policy[bits * |A| + running]``. ``always`` and ``never`` name an
+    Immediate and a Never trigger, for guards that hold always (or never)."""
     k = len(names)
     n = len(actions)
 
@@ -114,9 +117,9 @@ def policy_fsa(
         states[start] = {"go": [{"if": g(by_target[b]), "to": actions[b]} for b in used]}
         for a in used:
             go = [{"if": g(by_target[b]), "to": actions[b]} for b in used if b != a]
-            states[actions[a]] = (
-                {"run": actions[a], "go": go} if go else {"run": actions[a], "final": True}
-            )
+            # One action for every state: it runs for good, but is not *final* (a final state
+            # would end the run, which the learner does not).
+            states[actions[a]] = {"run": actions[a], "go": go or [{"if": never, "to": actions[a]}]}
         return {"start": start, "states": states}
 
     def sname(a: int, bits: int) -> str:

@@ -9,11 +9,12 @@ after rewarding the Q-learner").
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 from ethogram.sim.percept import Percept
 from ethogram.triggers import Trigger
 
-__all__ = ["RewardSpec", "RewardTerm"]
+__all__ = ["Payment", "RewardSpec", "RewardTerm"]
 
 
 class RewardTerm:
@@ -31,6 +32,19 @@ class RewardTerm:
         self.label = label
 
 
+class Payment(NamedTuple):
+    """One tick's reward: the ``total``; whether a ``positive`` term paid; the first paying term
+    that ends the scenario (``ender``); whether an ``event`` paid: a term with an action or a
+    guard, as opposed to an unconditional per-tick cost. Only events count as "a reward was
+    received" for the decision rule, so a per-tick cost does not make the learner decide every
+    tick."""
+
+    total: float
+    positive: bool
+    ender: RewardTerm | None
+    event: bool
+
+
 class RewardSpec:
     """The sum of the terms that hold this tick."""
 
@@ -39,11 +53,10 @@ class RewardSpec:
     def __init__(self, terms: Sequence[RewardTerm]) -> None:
         self.terms = tuple(terms)
 
-    def __call__(self, p: Percept, action: int) -> tuple[float, bool, RewardTerm | None]:
-        """This tick's reward for running ``action``: ``(total, any positive term paid, the first
-        paying term that ends the scenario or None)``."""
+    def __call__(self, p: Percept, action: int) -> Payment:
+        """This tick's reward for running ``action`` (see :class:`Payment`)."""
         total = 0.0
-        positive = False
+        positive = event = False
         ender: RewardTerm | None = None
         for t in self.terms:
             if t.action is not None and t.action != action:
@@ -53,6 +66,8 @@ class RewardSpec:
             total += t.value
             if t.value > 0:
                 positive = True
+            if t.value != 0.0 and (t.action is not None or t.guard is not None):
+                event = True
             if t.end and ender is None:
                 ender = t
-        return total, positive, ender
+        return Payment(total, positive, ender, event)

@@ -34,6 +34,7 @@ from ethogram.learner.qlearning import QLearner
 from ethogram.learner.qtable import QTable
 from ethogram.learner.reward import RewardSpec, RewardTerm
 from ethogram.missions.errors import Diagnostic, MissionError, Origin
+from ethogram.missions.guards import names as guard_names
 from ethogram.missions.guards import parse_guard, render
 from ethogram.missions.loader import Mission, loads
 from ethogram.missions.runtime import Runtime
@@ -42,6 +43,15 @@ from ethogram.sim import rng
 __all__ = ["LearnResult", "ScenarioRow", "Session", "atomic_write"]
 
 CHECKPOINT_VERSION = 1
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _umask()
 
 
 def atomic_write(path: Path, text: str) -> None:
@@ -53,6 +63,7 @@ def atomic_write(path: Path, text: str) -> None:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; outputs are ordinary files
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -151,14 +162,15 @@ class LearnResult:
         }
 
 
-def convergence(rows: list[ScenarioRow], total: int) -> int | None:
+def convergence(rows: list[ScenarioRow], total: int | None = None) -> int | None:
     """The scenario after which the policy never changed again (0 if it never changed), or
-    ``None`` when it still changed in the last scenario of the session."""
+    ``None`` when it still changed in the last scenario run (``total`` is not needed: the rows
+    say how far the session got)."""
     last = 0
     for r in rows:
         if r.policy_changes:
             last = r.scenario
-    if last == total:
+    if rows and last == rows[-1].scenario:
         return None
     return last
 
@@ -259,28 +271,38 @@ class Session:
         return [self.coordinator.label(s) for s in range(self.coordinator.n_states)]
 
     # -- running ----------------------------------------------------------------------------
-    def run_scenario(self, k: int, *, learning: bool = True, explore: bool = True) -> Any:
-        """Scenario ``k`` (0-based): returns the run's :class:`RunResult`."""
+    def run_scenario(
+        self, k: int, *, learning: bool = True, explore: bool = True, observer: Any = None
+    ) -> Any:
+        """Scenario ``k`` (0-based): returns the run's :class:`RunResult`. ``observer`` sees
+        every tick (a recording's replay)."""
         c = self.coordinator
         c.begin(rng.stream(self.seed, "explore", k) if explore else None, learning)
-        result = self.runtime.run(episode=k, ticks=self.ticks)
+        result = self.runtime.run(episode=k, ticks=self.ticks, observer=observer)
         agent = self.runtime.world.agents[self.agent_index]
         terminal = result.outcome != "timeout" or not agent.active
         c.finish(terminal)
         return result
 
-    def run(self, progress: Callable[[ScenarioRow, Session], None] | None = None) -> LearnResult:
+    def run(
+        self, progress: Callable[[ScenarioRow, Session], None] | None = None, recorder: Any = None
+    ) -> LearnResult:
         """Run the remaining scenarios, checkpointing; returns the session's result.
 
-        Interrupted (KeyboardInterrupt) inside a scenario, the learner goes back to its state
-        before that scenario, so a checkpoint taken then resumes to the uninterrupted result.
+        ``progress(row, session)`` is called after every scenario. ``recorder`` (see
+        :class:`ethogram.recording.LearningRecorder`) gives a tick observer for the scenarios it
+        replays (``observer(k)``) and receives every scenario's row (``after(k, row, result,
+        replayed)``). Interrupted (KeyboardInterrupt) inside a scenario, the learner goes back to
+        its state before that scenario, so a checkpoint taken then resumes to the uninterrupted
+        result.
         """
         t0 = time.perf_counter()
         L = self.learner
         for k in range(len(self.rows), self.scenarios):
             before = json.loads(json.dumps(L.state()))
+            obs = recorder.observer(k) if recorder is not None else None
             try:
-                result = self.run_scenario(k)
+                result = self.run_scenario(k, observer=obs)
             except KeyboardInterrupt:
                 L.restore(before)
                 raise
@@ -300,6 +322,8 @@ class Session:
                 L.q.flat(),
             )
             self.rows.append(row)
+            if recorder is not None:
+                recorder.after(k, row, result, obs is not None)
             if progress is not None:
                 progress(row, self)
             if self.out is not None and (k + 1) % self.checkpoint_every == 0:
@@ -317,11 +341,13 @@ class Session:
         visited = {s for s, n in zip(self.states, self.visits, strict=True) if n}
         # A reference policy matches on the states the agent met: a row never queried keeps its
         # random initial values and says nothing about what was learned.
+        # With bits_and_action, a reference policy (keyed by bits) matches when every visited
+        # (bits, running action) state picks the reference's action for those bits.
         matches = [
             name
             for name, ref in self.learn.policies.items()
-            if visited & set(ref)
-            and all(pol_map.get(s) == a for s, a in ref.items() if s in visited)
+            if any(s.split("/")[0] in ref for s in visited)
+            and all(pol_map[s] == ref[s.split("/")[0]] for s in visited if s.split("/")[0] in ref)
         ]
         return LearnResult(
             mission=self.mission.name,
@@ -415,23 +441,46 @@ class Session:
     def policy_yaml(self, res: LearnResult) -> str:
         """The learned policy as a mission file (see :mod:`ethogram.learner.export`)."""
         data = self.mission.source.data
-        always = "ALWAYS"
-        while always in data.get("triggers", {}):
+        names = set(data.get("triggers", {}))
+        always, never = "ALWAYS", "NEVER"
+        while always in names:
             always += "_"
-        fsa = policy_fsa(
-            res.policy, res.actions, res.triggers, self.learn.state == "bits_and_action", always
-        )
+        while never in names:
+            never += "_"
+        with_action = self.learn.state == "bits_and_action"
+        fsa = policy_fsa(res.policy, res.actions, res.triggers, with_action, always, never)
         doc = policy_mission(data, self.learn.agent, fsa, f"learned_{self.learn.agent}")
-        if any(
-            always in str(g.get("if")) for st in fsa["states"].values() for g in st.get("go", [])
+        doc["ticks"] = self.ticks  # the scenario length it was learned for
+        in_guards = {
+            n.name
+            for st in fsa["states"].values()
+            for g in st.get("go", [])
+            for n in guard_names(parse_guard(g["if"]))
+        }
+        for name, use in ((always, "Immediate"), (never, "Never")):
+            if name in in_guards:
+                doc.setdefault("triggers", {})[name] = {"use": use}
+        notes = []
+        if with_action and (
+            self.learn.decide != "on_change"
+            or any(t.action is not None or t.if_ is not None for t in self.learn.reward)
         ):
-            doc["triggers"][always] = {"use": "Immediate"}
+            notes.append(
+                "Inexact: with state bits_and_action the learner also re-decides (on a reward, "
+                "a timeout or every tick) with unchanged bits, which this FSA cannot express."
+            )
+        if with_action and any(a in data.get("fsa", {}) for a in res.actions):
+            notes.append(
+                "Inexact: a sub-FSA action restarts when the bits change here; the "
+                "learner keeps it running."
+            )
         header = (
             f"{res.mission}: the policy '{self.learn.agent}' learned ({res.scenarios} scenarios, "
             f"seed {res.seed}), as a plain FSA.\n"
             f"Converged at scenario {res.converged_at}; rewarded in {res.rewarded} scenarios.\n"
             "Run it without the learner: ethogram run policy.yaml\n\n"
             + "\n".join(f"{s}: {a}" for s, a in res.policy_map().items())
+            + ("\n\n" + "\n".join(notes) if notes else "")
         )
         return policy_yaml(doc, header)
 
@@ -470,6 +519,19 @@ class Session:
                         Origin(str(path), 0, 0),
                         (),
                         f"checkpoint version {state.get('version')} is not {CHECKPOINT_VERSION}",
+                        code="resume",
+                    )
+                ]
+            )
+        done = int(state["done"])
+        if scenarios is not None and scenarios < done:
+            raise MissionError(
+                [
+                    Diagnostic(
+                        Origin(str(path), 0, 0),
+                        (),
+                        f"--scenarios {scenarios} is fewer than the {done} scenarios this "
+                        "session has already run; a session can be extended, not shortened",
                         code="resume",
                     )
                 ]

@@ -543,6 +543,8 @@ def _check_names(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
     if isinstance(agents, dict):
         for name, a in agents.items():
             _check_refs(src, model_at(("agents", name), data, root), a, ("agents", name), nm, out)
+    if isinstance(data.get("learn"), dict):
+        _check_refs(src, model_at(("learn",), data, root), data["learn"], ("learn",), nm, out)
     world = data.get("world")
     if isinstance(world, dict) and isinstance(world.get("objects"), dict):
         for name, g in world["objects"].items():
@@ -814,11 +816,12 @@ def _check_learn(src: Source, nm: _Names, out: list[Diagnostic], used: _Used) ->
                         src.origin(p), p, f"the action '{a}' is listed twice", code="duplicate"
                     )
                 )
-            actions.append(a)
             if a in nm.assemblages:
                 used.assemblages.add(a)
+                actions.append(a)
             elif a in nm.fsas:
                 used.fsas.add(a)
+                actions.append(a)
             elif not {"assemblage", "fsa"} & nm.bad:
                 out.append(
                     Diagnostic(
@@ -829,6 +832,11 @@ def _check_learn(src: Source, nm: _Names, out: list[Diagnostic], used: _Used) ->
                         code="unknown-name",
                     )
                 )
+    # Names below are checked against the actions that exist, so one misspelt action does not
+    # turn every correct use of another into an error.
+    listed = [a for a in acts if isinstance(a, str)] if isinstance(acts, list) else []
+    if len(actions) < len(listed):  # an unknown action was reported: its uses would only echo it
+        listed = []
     reward = learn.get("reward")
     if isinstance(reward, list):
         for i, item in enumerate(reward):
@@ -836,7 +844,7 @@ def _check_learn(src: Source, nm: _Names, out: list[Diagnostic], used: _Used) ->
                 continue
             p = (*base, "reward", i)
             a = item.get("action")
-            if isinstance(a, str) and actions and a not in actions:
+            if isinstance(a, str) and listed and a not in listed:
                 out.append(
                     Diagnostic(
                         src.origin((*p, "action")),
@@ -847,6 +855,32 @@ def _check_learn(src: Source, nm: _Names, out: list[Diagnostic], used: _Used) ->
                 )
             if item.get("if") is not None:
                 _check_guard(src, item["if"], (*p, "if"), nm, out, used)
+    if learn.get("decide") == "on_change_or_timeout" and learn.get("action_timeout") is None:
+        p = (*base, "decide")
+        out.append(
+            Diagnostic(
+                src.origin(p),
+                p,
+                "on_change_or_timeout needs action_timeout (ticks after which to decide again)",
+                code="missing",
+            )
+        )
+    q = learn.get("q_init")
+    if (
+        isinstance(q, list)
+        and len(q) == 2
+        and all(isinstance(v, (int, float)) for v in q)
+        and q[0] > q[1]
+    ):
+        p = (*base, "q_init")
+        out.append(
+            Diagnostic(
+                src.origin(p),
+                p,
+                f"expected [low, high] with low <= high, found {describe(q)}",
+                code="invalid",
+            )
+        )
     pol = learn.get("policies")
     k = len(trig) if isinstance(trig, list) else 0
     if isinstance(pol, dict) and k:
@@ -864,7 +898,7 @@ def _check_learn(src: Source, nm: _Names, out: list[Diagnostic], used: _Used) ->
                             code="invalid",
                         )
                     )
-                if isinstance(act, str) and actions and act not in actions:
+                if isinstance(act, str) and listed and act not in listed:
                     out.append(
                         Diagnostic(
                             src.origin(p),

@@ -19,7 +19,7 @@ Semantics (MissionLab's, without its one-cycle lag):
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
+from typing import Any, Protocol
 
 from ethogram.assemblages import Vector
 from ethogram.sim.percept import Percept
@@ -36,6 +36,8 @@ class Behaviour(Protocol):
     def enter(self, p: Percept) -> None: ...
 
     def act(self, p: Percept) -> Vector: ...
+
+    def leaf(self) -> Any: ...
 
     @property
     def finished(self) -> bool: ...
@@ -116,6 +118,11 @@ class FSA:
     @property
     def finished(self) -> bool:
         return self.current is not None and self.current.final
+
+    def leaf(self) -> Any:
+        """The assemblage running now, through any sub-FSAs."""
+        assert self.current is not None
+        return self.current.behaviour.leaf()
 
     @property
     def state_path(self) -> str:

@@ -94,8 +94,9 @@ learn:
     - {action: TERMINATE, if: NEAR, value: 10}
   scenarios: 200
   ticks: 300
-  # gamma 0.9, alpha 1.0 x 0.99 and epsilon 0.5 x 0.99 per update, Q uniform in [0, 1) and the
-  # paper's terminal semantics are the defaults.
+  # The defaults are the paper's: gamma 0.9; alpha 1.0 x 0.99 per update; epsilon 0.5 x 0.99
+  # (per scenario: the paper gives no clock); Q uniform in [0, 1); decisions when the bits change
+  # or a reward arrives; no terminal state after TERMINATE (terminal: paper).
   policies:                            # the paper's two successful policies
     lie_in_wait: {"00": WAIT, "01": INTERCEPT, "10": TERMINATE, "11": TERMINATE}
     patrol: {"00": INTERCEPT, "01": INTERCEPT, "10": TERMINATE, "11": TERMINATE}

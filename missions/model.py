@@ -327,22 +327,18 @@ class LearnModel(Strict):
         "gamma once per decision (the paper), or gamma^ticks between decisions "
         "with rewards discounted per tick (semi-MDP)",
     )
-    truncation: Literal["bootstrap", "drop"] = param(
-        "bootstrap",
-        "at the tick limit: update the running action bootstrapping from the "
-        "state reached (the limit is not an end of the task), or drop that last stretch",
+    truncation: Literal["drop", "bootstrap"] = param(
+        "drop",
+        "at the tick limit, where the bits have not changed and no reward arrived: no update "
+        "(the paper queries the table only then), or update the running action bootstrapping "
+        "from the state reached (the limit is not an end of the task)",
     )
     policies: dict[Name, dict[str, Name]] = param(
         {}, "named reference policies (state bits -> action), to name what was learned"
     )
 
-    @model_validator(mode="after")
-    def _timeout(self) -> LearnModel:
-        if self.decide == "on_change_or_timeout" and self.action_timeout is None:
-            raise ValueError("decide: on_change_or_timeout needs action_timeout (ticks)")
-        if self.q_init[0] > self.q_init[1]:
-            raise ValueError("q_init must be [low, high] with low <= high")
-        return self
+    # Cross-key rules (action_timeout with on_change_or_timeout, q_init's order) are checked in
+    # missions/check.py, so their errors point at the key that is wrong.
 
 
 class MissionBase(Strict):

@@ -1,0 +1,176 @@
+"""``ethogram learn`` end to end, as a user runs it: a subprocess from a temporary folder."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import pytest
+
+
+def run(kit, tmp: Path, *args: str):
+    return kit.ethogram("learn", *args, cwd=tmp)
+
+
+@pytest.fixture(scope="module")
+def no_args(kit, tmp_path_factory: pytest.TempPathFactory):
+    """``ethogram learn`` with no arguments, timed: the bundled intercept, 200 scenarios."""
+    cwd = tmp_path_factory.mktemp("noargs")
+    t0 = time.perf_counter()
+    r = kit.ethogram("learn", cwd=cwd)
+    return r, time.perf_counter() - t0, cwd
+
+
+def test_no_args_learns_the_bundled_intercept_fast(no_args) -> None:
+    r, wall, cwd = no_args
+    assert r.returncode == 0, r.stderr
+    assert wall < 5.0, f"ethogram learn took {wall:.1f} s"
+    outs = list((cwd / "runs").iterdir())
+    assert len(outs) == 1 and outs[0].name.startswith("intercept-")
+    assert outs[0].name.endswith("-seed1")
+    for name in ("session.json", "metrics.csv", "q.json", "policy.yaml"):
+        assert (outs[0] / name).is_file()
+
+
+def test_human_output_prints_the_table_and_the_summary(no_args) -> None:
+    r, _, _ = no_args
+    out = r.stdout
+    assert "Q-table after 200 scenarios" in out
+    for word in ("NEAR", "CAN_INTERCEPT", "WAIT", "INTERCEPT", "TERMINATE", "visits"):
+        assert word in out
+    starred = [line for line in out.splitlines() if " *" in line]
+    assert len(starred) == 4  # one best action per state
+    assert any("TERMINATE *" in line for line in starred)
+    lines = out.splitlines()
+    assert any(line.startswith("intercept: 200 scenarios, seed 1, ") for line in lines)
+    assert any(line.startswith("rewarded in ") and " of 200 scenarios" in line for line in lines)
+    assert any(line.startswith(("converged at", "not converged")) for line in lines)
+    assert any(line.startswith("policy: 00 ") for line in lines)
+    assert "outputs: runs/intercept-" in out
+    assert "Traceback" not in r.stderr
+    assert "scenario 200/200" in r.stderr  # progress goes to stderr, one line per tenth
+
+
+def test_json_output(kit, tmp_path: Path) -> None:
+    r = run(kit, tmp_path, "--scenarios", "20", "--seed", "2", "--json", "--out", "o")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    for key in ("policy", "q", "converged_at", "rewarded", "scenarios", "out"):
+        assert key in d, key
+    assert d["mission"] == "intercept" and d["seed"] == 2 and d["scenarios"] == 20
+    assert set(d["policy"]) == {"00", "01", "10", "11"}
+    assert set(d["policy"].values()) <= {"WAIT", "INTERCEPT", "TERMINATE"}
+    assert set(d["q"]["11"]) == {"WAIT", "INTERCEPT", "TERMINATE"}
+    assert d["converged_at"] is None or 0 <= d["converged_at"] < 20
+    assert 0 <= d["rewarded"] <= 20
+    assert d["out"] == "o" and (tmp_path / "o" / "q.json").is_file()
+    q = json.loads((tmp_path / "o" / "q.json").read_text())
+    assert q["q"] == d["q"] and q["policy"] == d["policy"]
+
+
+def test_a_mission_file_and_set(kit, tmp_path: Path) -> None:
+    mission = tmp_path / "mini.yaml"
+    mission.write_text(kit.mini_text())
+    r = run(kit, tmp_path, str(mission), "--scenarios", "5", "--ticks", "40", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["mission"] == "mini" and d["actions"] == ["GO", "STAY"]
+    assert set(d["policy"]) == {"00", "01", "10", "11"}
+    r = run(
+        kit,
+        tmp_path,
+        str(mission),
+        "--scenarios",
+        "5",
+        "--ticks",
+        "40",
+        "--json",
+        "--set",
+        "learn.state=bits_and_action",
+    )
+    assert r.returncode == 0, r.stderr
+    assert "10/STAY" in json.loads(r.stdout)["policy"]
+
+
+def test_resume_extends_with_scenarios(kit, tmp_path: Path) -> None:
+    r = run(kit, tmp_path, "--scenarios", "10", "--seed", "4", "--out", "a", "--json")
+    assert r.returncode == 0, r.stderr
+    r = run(kit, tmp_path, "--resume", "a", "--scenarios", "30", "--json")
+    assert r.returncode == 0, r.stderr
+    resumed = json.loads(r.stdout)
+    assert resumed["scenarios"] == 30
+    r = run(kit, tmp_path, "--scenarios", "30", "--seed", "4", "--out", "b", "--json")
+    whole = json.loads(r.stdout)
+    for key in ("q", "policy", "converged_at", "rewarded", "visits"):
+        assert resumed[key] == whole[key], key
+    assert (tmp_path / "a" / "q.json").read_text() == (tmp_path / "b" / "q.json").read_text()
+
+
+@pytest.fixture(scope="module")
+def small_session(kit, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder holding a finished 3-scenario session, as ``s`` under the returned cwd."""
+    cwd = tmp_path_factory.mktemp("small")
+    r = kit.ethogram("learn", "--scenarios", "3", "--out", "s", "--json", cwd=cwd)
+    assert r.returncode == 0, r.stderr
+    return cwd
+
+
+@pytest.mark.parametrize(
+    ("extra", "named"),
+    [
+        (["--seed", "2"], "--seed"),
+        (["--set", "learn.gamma=0.5"], "--set"),
+        (["intercept"], "FILE_OR_NAME"),
+        (["--ticks", "100"], "--ticks"),
+        (["--out", "elsewhere"], "--out"),
+    ],
+)
+def test_resume_refuses_options_the_checkpoint_fixes(kit, small_session, extra, named) -> None:
+    before = (small_session / "s" / "session.json").read_text()
+    r = run(kit, small_session, "--resume", "s", *extra)
+    assert r.returncode == 2
+    assert "--resume takes the mission and its options from the checkpoint" in r.stderr
+    assert f"drop {named}" in r.stderr
+    assert "Traceback" not in r.stderr
+    assert (small_session / "s" / "session.json").read_text() == before
+
+
+def test_resume_of_a_folder_without_session(kit, tmp_path: Path) -> None:
+    (tmp_path / "empty").mkdir()
+    r = run(kit, tmp_path, "--resume", "empty")
+    assert r.returncode == 2
+    assert "no session.json here: nothing to resume" in r.stderr
+
+
+def test_a_mission_without_learn_block_exits_2(kit, tmp_path: Path) -> None:
+    r = run(kit, tmp_path, "patrol")
+    assert r.returncode == 2
+    assert "mission 'patrol' has no learn: block" in r.stderr
+    assert "Traceback" not in r.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+def test_out_holding_a_session_exits_2(kit, small_session) -> None:
+    before = (small_session / "s" / "q.json").read_text()
+    r = run(kit, small_session, "--scenarios", "3", "--out", "s")
+    assert r.returncode == 2
+    assert "--out s already holds a session" in r.stderr
+    assert "--resume s" in r.stderr
+    assert (small_session / "s" / "q.json").read_text() == before
+
+
+def test_a_broken_learn_block_exits_2_with_the_diagnostic(kit, tmp_path: Path) -> None:
+    mission = tmp_path / "bad.yaml"
+    mission.write_text(kit.mini_text("decide: on_change_or_timeout"))
+    r = run(kit, tmp_path, str(mission))
+    assert r.returncode == 2
+    assert "on_change_or_timeout needs action_timeout" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_bad_numbers_exit_2(kit, tmp_path: Path) -> None:
+    for args in (["--scenarios", "0"], ["--scenarios", "x"], ["--ticks", "-1"]):
+        r = run(kit, tmp_path, *args)
+        assert r.returncode == 2, args
+        assert "Traceback" not in r.stderr
