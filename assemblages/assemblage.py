@@ -60,7 +60,7 @@ class Assemblage:
     ``(effect, params)`` made when the assemblage starts (see :meth:`enter`).
     """
 
-    __slots__ = ("_pairs", "effects", "labels", "name")
+    __slots__ = ("_pairs", "aims", "effects", "keep", "labels", "last", "name")
 
     def __init__(
         self,
@@ -72,7 +72,17 @@ class Assemblage:
         kept = [(label, fn, g) for label, fn, g in members if g != 0.0]
         self.labels = tuple(label for label, _, _ in kept)
         self._pairs = tuple((fn, g) for _, fn, g in kept)
+        #: The members that can say where they aim: ``(label, marker)`` (see :meth:`markers`).
+        self.aims = tuple(
+            (label, fn.marker) for label, fn, _ in kept if getattr(fn, "marker", None) is not None
+        )
         self.effects = tuple(effects)
+        #: When set (a recording asks for it), :meth:`act` keeps each member's weighted vector of
+        #: the tick in :attr:`last`, flat (``[x0, y0, x1, y1, ...]``, floats only, so a recorder
+        #: can buffer them without creating objects), and observers see them without evaluating
+        #: anything twice.
+        self.keep = False
+        self.last: list[float] = []
 
     def enter(self, p: Percept) -> None:
         """Start running: request this assemblage's effects from the world."""
@@ -82,6 +92,17 @@ class Assemblage:
     def act(self, p: Percept) -> Vector:
         """The summed vector ``sum_i g_i V_i(p)`` (unitless: 1 is full speed)."""
         vx = vy = 0.0
+        if self.keep:
+            last = self.last
+            last.clear()
+            for fn, g in self._pairs:
+                x, y = fn(p)
+                x *= g
+                y *= g
+                last += (x, y)
+                vx += x
+                vy += y
+            return (vx, vy)
         for fn, g in self._pairs:
             x, y = fn(p)
             vx += g * x
@@ -97,6 +118,23 @@ class Assemblage:
             x, y = fn(p)
             out.append((label, g * x, g * y))
         return out
+
+    def markers(self, p: Percept) -> list[tuple[str, float, float]]:
+        """Points the members aim at this tick (an intercept point, a goal): ``(label, x, y)``.
+
+        A motor schema function may carry a ``marker(p)`` attribute returning such a point or
+        ``None``; only recordings call it.
+        """
+        out = []
+        for label, mark in self.aims:
+            pt = mark(p)
+            if pt is not None:
+                out.append((label, pt[0], pt[1]))
+        return out
+
+    def leaf(self) -> Assemblage:
+        """The assemblage running now (itself; an FSA answers with its active state's)."""
+        return self
 
     @property
     def finished(self) -> bool:

@@ -18,7 +18,7 @@ pointing from the obstacle's nearest point through the agent, summed over everyt
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from ethogram.assemblages.base import ZERO, SchemaFn, Vector, motor_schema
 from ethogram.sim import rng
@@ -99,6 +99,7 @@ def move_to_goal(pr: MoveToGoalParams, ctx: BuildContext) -> SchemaFn:
             return (dx * m, dy * m)
         return (dx / d, dy / d)
 
+    f.marker = lambda p: (gx, gy)  # type: ignore[attr-defined]
     return f
 
 
@@ -295,27 +296,38 @@ def move_to_intercept(pr: InterceptParams, ctx: BuildContext) -> SchemaFn:
     current heading, as the paper's INTERCEPT does.
     """
     target, kind, aim, speed = pr.target, pr.class_, pr.aim, pr.speed
+    course = aim == "collision_course"
+
+    def aim_point(p: Percept) -> tuple[float, float] | None:
+        s = _select(p, target, kind)
+        if s is None:
+            return None
+        v = s.velocity
+        if v is None:
+            return None
+        vr = speed if speed is not None else p.max_speed
+        if course:
+            t = collision_course(p.x, p.y, vr, s.x, s.y, v[0], v[1])
+            return (s.x + v[0] * t, s.y + v[1] * t) if t is not None else None
+        ax, ay, ok = nearest_point_intercept(p.x, p.y, vr, s.x, s.y, v[0], v[1])
+        return (ax, ay) if ok else None
+
+    seen: list[Any] = [-1, None]  # (stamp, aim point) of the last call, for the marker
 
     def f(p: Percept) -> Vector:
-        s = _select(p, target, kind)
-        if s is not None:
-            v = s.velocity
-            if v is not None:
-                vr = speed if speed is not None else p.max_speed
-                if aim == "collision_course":
-                    t = collision_course(p.x, p.y, vr, s.x, s.y, v[0], v[1])
-                    if t is not None:
-                        dx, dy = s.x + v[0] * t - p.x, s.y + v[1] * t - p.y
-                        d = _hypot(dx, dy)
-                        return (dx / d, dy / d) if d > EPS else ZERO
-                else:
-                    ax, ay, ok = nearest_point_intercept(p.x, p.y, vr, s.x, s.y, v[0], v[1])
-                    if ok:
-                        dx, dy = ax - p.x, ay - p.y
-                        d = _hypot(dx, dy)
-                        return (dx / d, dy / d) if d > EPS else ZERO
-        return _heading(p)
+        pt = aim_point(p)
+        seen[0] = p.stamp
+        seen[1] = pt
+        if pt is None:
+            return _heading(p)
+        dx, dy = pt[0] - p.x, pt[1] - p.y
+        d = _hypot(dx, dy)
+        return (dx / d, dy / d) if d > EPS else ZERO
 
+    def marker(p: Percept) -> tuple[float, float] | None:
+        return seen[1] if seen[0] == p.stamp else aim_point(p)
+
+    f.marker = marker  # type: ignore[attr-defined]
     return f
 
 

@@ -22,6 +22,8 @@ if TYPE_CHECKING:
 
 __all__ = ["learn", "load", "resume", "run"]
 
+Progress = Callable[["ScenarioRow", "Session"], None]
+
 
 def load(mission: str | Path, overrides: Iterable[str] = ()) -> Mission:
     """Load and validate a mission file, or a bundled mission by name (``"intercept"``).
@@ -32,25 +34,33 @@ def load(mission: str | Path, overrides: Iterable[str] = ()) -> Mission:
     return _load(mission, overrides)
 
 
+def _mission(mission: Mission | str | Path, overrides: Iterable[str]) -> Mission:
+    overrides = tuple(overrides)
+    if isinstance(mission, Mission):
+        return mission.replace(overrides) if overrides else mission
+    return _load(mission, overrides)
+
+
 def run(
     mission: Mission | str | Path,
     *,
     seed: int | None = None,
     ticks: int | None = None,
     overrides: Iterable[str] = (),
+    record: str | Path | None = None,
 ) -> RunResult:
     """Run every agent's FSA as drawn, once, and return the :class:`RunResult`.
 
-    ``seed`` defaults to the mission's ``seed``; ``ticks`` to its ``ticks``.
+    ``seed`` defaults to the mission's ``seed``; ``ticks`` to its ``ticks``. With ``record`` the
+    run is recorded to that ``.rrd`` file (see :mod:`ethogram.recording`).
     """
-    return Runtime(_mission(mission, overrides), seed).run(ticks=ticks)
+    rt = Runtime(_mission(mission, overrides), seed)
+    if record is None:
+        return rt.run(ticks=ticks)
+    from ethogram.recording import record_run
 
-
-def _mission(mission: Mission | str | Path, overrides: Iterable[str]) -> Mission:
-    overrides = tuple(overrides)
-    if isinstance(mission, Mission):
-        return mission.replace(overrides) if overrides else mission
-    return _load(mission, overrides)
+    result, _ = record_run(rt, Path(record), ticks=ticks)
+    return result
 
 
 def learn(
@@ -61,13 +71,18 @@ def learn(
     ticks: int | None = None,
     overrides: Iterable[str] = (),
     out: str | Path | None = None,
-    progress: Callable[[ScenarioRow, Session], None] | None = None,
+    progress: Progress | None = None,
+    record: str | Path | None = None,
+    record_scenarios: str = "first,last",
 ) -> LearnResult:
     """Learn the transitions of the agent named in the mission's ``learn:`` block.
 
     ``seed`` defaults to the mission's, ``scenarios`` and ``ticks`` to the learn block's. With
     ``out`` the session checkpoints there and writes its outputs (see
-    :mod:`ethogram.learner.session`). ``progress`` is called after every scenario.
+    :mod:`ethogram.learner.session`). ``progress`` is called after every scenario. With
+    ``record`` the session is recorded to that ``.rrd`` file: its curves per scenario and full
+    replays of the scenarios ``record_scenarios`` selects (``first``, ``last``, ``every:N``,
+    ``all``, comma-separated).
     """
     from ethogram.learner.session import Session
 
@@ -78,14 +93,20 @@ def learn(
         ticks=ticks,
         out=Path(out) if out is not None else None,
     )
-    return s.run(progress)
+    if record is None:
+        return s.run(progress)
+    from ethogram.recording import ScenarioSelection, record_session
+
+    selection = ScenarioSelection.parse(record_scenarios)
+    result, _ = record_session(s, Path(record), selection, progress=progress)
+    return result
 
 
 def resume(
     out: str | Path,
     *,
     scenarios: int | None = None,
-    progress: Callable[[ScenarioRow, Session], None] | None = None,
+    progress: Progress | None = None,
 ) -> LearnResult:
     """Continue the session checkpointed in ``out`` to its end (or to ``scenarios``); the result
     is exactly that of an uninterrupted session."""

@@ -15,13 +15,14 @@ from pathlib import Path
 from typing import Any
 
 from ethogram import __version__
+from ethogram.errors import BadInput
 
 __all__ = ["main"]
 
 EXIT_OK, EXIT_FAULT, EXIT_USAGE = 0, 1, 2
 
 
-class UsageError(Exception):
+class UsageError(BadInput):
     """A bad flag value caught after parsing (exit code 2)."""
 
 
@@ -57,6 +58,48 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         self.print_usage(sys.stderr)
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _scenarios(text: str) -> Any:
+    from ethogram.recording import ScenarioSelection
+
+    try:
+        return ScenarioSelection.parse(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _add_record_args(p: argparse.ArgumentParser, learning: bool = False) -> None:
+    where = "learning.rrd in the output folder" if learning else "run.rrd in a new runs/ folder"
+    g = p.add_argument_group("recording (rerun)")
+    g.add_argument(
+        "--record",
+        default=None,
+        metavar="PATH",
+        help=f"write the recording here (default: {where})",
+    )
+    g.add_argument("--no-record", action="store_true", help="do not record")
+    g.add_argument("--view", action="store_true", help="stream live to a rerun viewer window")
+    g.add_argument(
+        "--serve",
+        action="store_true",
+        help="serve the web viewer and a gRPC endpoint on localhost; print the URL",
+    )
+    g.add_argument(
+        "--port",
+        type=_positive_int,
+        default=9876,
+        help="gRPC port for --serve and --view (the web viewer uses PORT+1; default 9876)",
+    )
+    if learning:
+        g.add_argument(
+            "--record-scenarios",
+            type=_scenarios,
+            default=_scenarios("first,last"),
+            metavar="WHICH",
+            help="scenarios replayed in full: first, last, every:N, all, none "
+            "(comma-separated; default first,last)",
+        )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -119,6 +162,7 @@ def _parser() -> argparse.ArgumentParser:
         help="override a value by its dotted path (repeatable)",
     )
     r.add_argument("--json", action="store_true", help="print one JSON object instead")
+    _add_record_args(r)
     r.set_defaults(func=cmd_run)
 
     lp = sub.add_parser(
@@ -164,7 +208,25 @@ def _parser() -> argparse.ArgumentParser:
         "--resume", default=None, metavar="DIR", help="continue the session checkpointed in DIR"
     )
     lp.add_argument("--json", action="store_true", help="print one JSON object instead")
+    _add_record_args(lp, learning=True)
     lp.set_defaults(func=cmd_learn)
+
+    vw = sub.add_parser(
+        "view",
+        parents=[common],
+        help="open a recording in the rerun viewer",
+        description="Open a recording (.rrd) in the rerun viewer: a window, or with --serve "
+        "the web viewer on localhost for machines without a display.",
+    )
+    vw.add_argument("recording", metavar="PATH")
+    vw.add_argument("--serve", action="store_true", help="serve the web viewer instead")
+    vw.add_argument(
+        "--screenshot",
+        default=None,
+        metavar="PNG",
+        help="save a screenshot of the viewer and quit (headless under xvfb-run)",
+    )
+    vw.set_defaults(func=cmd_view)
 
     g = sub.add_parser(
         "graph",
@@ -220,17 +282,58 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_USAGE if bad else EXIT_OK
 
 
+def _record_path(args: argparse.Namespace, default: Path) -> Path | None:
+    if args.no_record:
+        return None
+    return Path(args.record) if args.record else default
+
+
+def _serve_until_interrupted(stream: Any) -> None:
+    import time
+
+    print(
+        f"serving the web viewer at {stream.web_url}\n  (native viewer: rerun {stream.url}); "
+        "press Ctrl-C to stop",
+        file=sys.stderr,
+        flush=True,
+    )
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        stream.rec.flush()
+        stream.rec.disconnect()
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from ethogram.api import run
+    from ethogram.missions.runtime import Runtime
     from ethogram.report import run_summary
 
     m = _load(args.mission, args.overrides)
     _print_warnings(m)
-    result = run(m, seed=args.seed, ticks=args.ticks)
+    rt = Runtime(m, args.seed)
+    path = _record_path(args, _new_out(m.name, rt.seed) / "run.rrd")
+    stream = None
+    if path is None and not (args.view or args.serve):
+        result = rt.run(ticks=args.ticks)
+    else:
+        from ethogram.recording import record_run
+
+        result, stream = record_run(
+            rt, path, ticks=args.ticks, view=args.view, serve=args.serve, port=args.port
+        )
     if args.json:
-        print(json.dumps(result.as_dict()))
+        d = result.as_dict()
+        d["recording"] = str(path) if path is not None else None
+        print(json.dumps(d))
     else:
         print(run_summary(result, m.model.world.dt))
+        if path is not None:
+            print(f"\nrecording: {path}  (open it: ethogram view {path})")
+    if args.serve and stream is not None:
+        _serve_until_interrupted(stream)
     return EXIT_OK
 
 
@@ -344,8 +447,24 @@ def cmd_learn(args: argparse.Namespace) -> int:
             )
         session = Session(m, seed, scenarios=args.scenarios, ticks=args.ticks, out=out)
     progress = _Progress(session.scenarios, len(session.rows))
+    out_dir = session.out if session.out is not None else Path(".")
+    path = _record_path(args, out_dir / "learning.rrd")
+    stream = None
     try:
-        res = session.run(progress)
+        if path is None and not (args.view or args.serve):
+            res = session.run(progress)
+        else:
+            from ethogram.recording import record_session
+
+            res, stream = record_session(
+                session,
+                path,
+                args.record_scenarios,
+                progress=progress,
+                view=args.view,
+                serve=args.serve,
+                port=args.port,
+            )
     except KeyboardInterrupt:
         progress.close()
         if session.out is not None:
@@ -358,13 +477,32 @@ def cmd_learn(args: argparse.Namespace) -> int:
         return 130
     progress.close()
     if args.json:
-        print(json.dumps(res.as_dict()))
+        d = res.as_dict()
+        d["recording"] = str(path) if path is not None else None
+        print(json.dumps(d))
+        if args.serve and stream is not None:
+            _serve_until_interrupted(stream)
         return EXIT_OK
     from rich.console import Console
 
     console = Console()
     console.print(policy_table(res))
     print(learn_summary(res))
+    if path is not None:
+        print(f"recording: {path}  (open it: ethogram view {path})")
+    if args.serve and stream is not None:
+        _serve_until_interrupted(stream)
+    return EXIT_OK
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from ethogram.recording import screenshot, view
+
+    if args.screenshot is not None:
+        png = screenshot(Path(args.recording), Path(args.screenshot))
+        print(f"screenshot: {png}")
+        return EXIT_OK
+    view(Path(args.recording), serve=args.serve)
     return EXIT_OK
 
 
@@ -396,7 +534,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MissionError as e:
         print(e, file=sys.stderr)
         return EXIT_USAGE
-    except UsageError as e:
+    except BadInput as e:
         print(f"ethogram {args.command}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

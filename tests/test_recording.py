@@ -1,0 +1,359 @@
+"""Recordings: what a run and a learning session write to rerun, read back with RrdReader; the
+CLI's recording flags; a Ctrl-C mid-run; the real viewer under Xvfb."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ethogram
+from ethogram.recording import ScenarioSelection
+
+rerun_chunk = pytest.importorskip("rerun.chunk")
+
+
+def chunks(path: Path) -> list:
+    store = rerun_chunk.RrdReader(str(path)).stream().collect()
+    return list(store.stream())
+
+
+def column(path: Path, entity: str, component: str, index: str = "tick") -> tuple[list, list]:
+    """``(times, values)`` of a temporal component on timeline ``index``, in time order."""
+    ticks, values = [], []
+    for ch in chunks(path):
+        if ch.entity_path == entity and not ch.is_static:
+            rb = ch.to_record_batch()
+            if component in rb.schema.names:
+                ticks += rb.column(index).to_pylist()
+                values += rb.column(component).to_pylist()
+    order = sorted(range(len(ticks)), key=ticks.__getitem__)
+    return [ticks[i] for i in order], [values[i] for i in order]
+
+
+@pytest.fixture(scope="module")
+def run_rrd(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    path = tmp_path_factory.mktemp("rec") / "run.rrd"
+    result = ethogram.run("intercept", seed=1, record=path)
+    return path, result.as_dict()
+
+
+def test_a_run_recording_has_the_map_the_timelines_and_the_fsa(run_rrd) -> None:
+    path, _ = run_rrd
+    entities = {c.entity_path for c in chunks(path)}
+    for e in [
+        "/world/map/bounds",
+        "/world/map/obstacles/discs",
+        "/world/map/fields/field",
+        "/world/map/roads/main",
+        "/world/map/agents/mine",
+        "/world/map/agents/mine/body",
+        "/world/map/agents/mine/sensor",
+        "/world/map/agents/mine/command",
+        "/world/map/agents/mine/schemas",
+        "/world/map/agents/mine/aim",
+        "/world/map/trails/mine",
+        "/fsa/mine",
+        "/fsa/tank",
+        "/triggers/mine/NEAR",
+        "/triggers/mine/CAN_INTERCEPT",
+        "/graph/hunt",
+        "/graph/drive",
+        "/log",
+    ]:
+        assert e in entities, e
+    timelines = set()
+    for c in chunks(path):
+        if c.entity_path == "/world/map/agents/mine" and not c.is_static:
+            timelines |= set(c.to_record_batch().schema.names)
+    assert {"tick", "sim_time"} <= timelines
+    assert "log_time" not in timelines  # files do not depend on the wall clock
+
+
+def test_recorded_positions_equal_the_runs_positions(run_rrd) -> None:
+    path, result = run_rrd
+    for name in ("mine", "tank"):
+        ticks, tr = column(path, f"/world/map/agents/{name}", "Transform3D:translation")
+        assert ticks[0] == 0
+        # a destroyed agent's last frame is the tick it was destroyed in
+        destroyed = [
+            e["tick"]
+            for e in result["events"]
+            if e["kind"] in ("destroyed", "detonate") and e["agent"] == name
+        ]
+        assert ticks[-1] == (destroyed[0] if destroyed else result["ticks"])
+        x, y, _ = tr[-1][0]
+        # the final position after the last step, stored as float32
+        assert (x, y) == pytest.approx(tuple(result["agents"][name]["position"]), abs=1e-4)
+    # the mine's start
+    ticks, tr = column(path, "/world/map/agents/mine", "Transform3D:translation")
+    assert tr[0][0][:2] == pytest.approx([50.0, 30.0])
+
+
+def test_the_trail_is_the_path_so_far(run_rrd) -> None:
+    path, _ = run_rrd
+    pos_ticks, tr = column(path, "/world/map/agents/tank", "Transform3D:translation")
+    at = {t: v[0][:2] for t, v in zip(pos_ticks, tr, strict=True)}
+    ticks, strips = column(path, "/world/map/trails/tank", "LineStrips2D:strips")
+    assert ticks[0] == 0 and strips[0] == []  # a run starts with no trail
+    assert ticks[-1] == pos_ticks[-1]  # and ends with the whole path, to the final position
+    last = strips[-1][0]
+    assert last[-1] == pytest.approx(at[ticks[-1]], abs=1e-4)
+    # a point every 5 ticks: where the agent was at those ticks
+    for k, xy in enumerate(last[:-1]):
+        assert xy == pytest.approx(at[5 * k], abs=1e-4)
+    # each row extends the previous one
+    rows = [s[0] for s in strips if s]
+    assert all(b[: len(a)] == a for a, b in itertools.pairwise(rows))
+
+
+def test_the_state_timeline_matches_the_transitions(run_rrd) -> None:
+    path, result = run_rrd
+    for name in ("mine", "tank"):
+        ticks, states = column(path, f"/fsa/{name}", "StateChange:state")
+        transitions = result["agents"][name]["transitions"]
+        start = states[0][0]
+        assert ticks[0] == 0
+        assert list(zip(ticks[1:], [s[0] for s in states[1:]], strict=True)) == [
+            (t["tick"], t["to"]) for t in transitions
+        ]
+        assert start in ("WAIT", "DRIVE")
+
+
+def test_trigger_values_are_recorded_when_they_change(run_rrd) -> None:
+    path, _ = run_rrd
+    ticks, values = column(path, "/triggers/mine/NEAR", "StateChange:state")
+    assert values[0] == ["false"] and values[-1] == ["true"]
+    near_tick = ticks[-1]
+    ticks, states = column(path, "/fsa/mine", "StateChange:state")
+    assert states[-1] == ["TERMINATE"] and ticks[-1] == near_tick
+
+
+def test_the_text_log_tells_the_transitions_and_the_detonation(run_rrd) -> None:
+    path, _ = run_rrd
+    _, texts = column(path, "/log", "TextLog:text")
+    flat = [t[0] for t in texts]
+    assert any("mine: WAIT -> INTERCEPT [CAN_INTERCEPT]" in t for t in flat)
+    assert any("detonates" in t and "tank" in t for t in flat)
+    assert flat[-1].startswith("ended:")
+
+
+def test_schema_vectors_and_the_intercept_point_are_recorded(run_rrd) -> None:
+    path, _ = run_rrd
+    ticks, vectors = column(path, "/world/map/agents/mine/schemas", "Arrows2D:vectors")
+    # While intercepting, the Intercept assemblage's members are drawn (m/s).
+    busy = [v for t, v in zip(ticks, vectors, strict=True) if 10 < t < 200]
+    assert busy and all(len(v) >= 1 for v in busy)
+    # drawn as 3 s of travel, a repulsion inside its margin (1e9) clipped to twice top speed
+    assert max(np.hypot(*np.asarray(v).T).max() for v in busy) <= 12.0 + 1e-3
+    ticks, marks = column(path, "/world/map/agents/mine/aim", "Points2D:positions")
+    assert any(len(m) == 1 for t, m in zip(ticks, marks, strict=True) if t > 10)
+
+
+def test_a_learning_recording_has_one_row_per_scenario_and_the_replays(tmp_path: Path) -> None:
+    path = tmp_path / "learn.rrd"
+    res = ethogram.learn(
+        "intercept", seed=2, scenarios=30, record=path, record_scenarios="first,last"
+    )
+    rows: dict[str, int] = {}
+    for c in chunks(path):
+        if c.entity_path.startswith("/learn/") and not c.is_static:
+            rb = c.to_record_batch()
+            assert "scenario" in rb.schema.names
+            rows[c.entity_path] = rows.get(c.entity_path, 0) + rb.num_rows
+    for e in [
+        "/learn/reward/reward",
+        "/learn/reward/smoothed",
+        "/learn/rewarded",
+        "/learn/ticks",
+        "/learn/policy_changes",
+        "/learn/schedule/alpha",
+        "/learn/schedule/epsilon",
+    ]:
+        assert rows.get(e) == 30, e
+    q_series = [e for e in rows if e.startswith("/learn/q/")]
+    assert len(q_series) == 4 * 3 and all(rows[e] == 30 for e in q_series)
+    scenarios, rewards = column(path, "/learn/reward/reward", "Scalars:scalars", "scenario")
+    assert scenarios == list(range(1, 31))
+    assert [v[0] for v in rewards] == [r.reward for r in res.rows]
+    # the replays: the first and the last scenario, one after the other on the tick timeline
+    scen = set()
+    for c in chunks(path):
+        if c.entity_path == "/world/map/agents/mine" and not c.is_static:
+            scen |= set(c.to_record_batch().column("scenario").to_pylist())
+    assert scen == {1, 30}
+    assert len(res.rows) == 30
+
+
+@pytest.mark.parametrize(
+    ("text", "want"),
+    [
+        ("first,last", {1, 10}),
+        ("every:4", {4, 8}),
+        ("all", set(range(1, 11))),
+        ("none", set()),
+        ("first,every:5", {1, 5, 10}),
+    ],
+)
+def test_scenario_selection(text: str, want: set[int]) -> None:
+    sel = ScenarioSelection.parse(text)
+    assert {k for k in range(1, 11) if sel.wants(k, 10)} == want
+
+
+def test_a_bad_scenario_selection_is_rejected() -> None:
+    with pytest.raises(ValueError, match="every:N"):
+        ScenarioSelection.parse("every:x")
+
+
+# -- the command line ---------------------------------------------------------------------------
+def ethogram_cli(*args: str, cwd: Path, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "ethogram", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=180,
+        env=env,
+    )
+
+
+def test_run_records_by_default_and_says_how_to_open_it(tmp_path: Path) -> None:
+    r = ethogram_cli("run", "intercept", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    files = list(tmp_path.glob("runs/*/run.rrd"))
+    assert len(files) == 1
+    assert "recording: runs/" in r.stdout and "ethogram view runs/" in r.stdout
+    r = ethogram_cli("run", "intercept", "--json", "--record", "x/y.rrd", cwd=tmp_path)
+    assert json.loads(r.stdout)["recording"] == "x/y.rrd" and (tmp_path / "x/y.rrd").is_file()
+
+
+def test_no_record_writes_nothing(tmp_path: Path) -> None:
+    r = ethogram_cli("run", "intercept", "--no-record", "--json", cwd=tmp_path)
+    assert r.returncode == 0 and json.loads(r.stdout)["recording"] is None
+    assert not list(tmp_path.rglob("*.rrd"))
+
+
+def test_learn_records_into_its_output_folder(tmp_path: Path) -> None:
+    r = ethogram_cli(
+        "learn", "--scenarios", "20", "--out", "o", "--record-scenarios", "last", cwd=tmp_path
+    )
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "o" / "learning.rrd").is_file()
+    assert "recording: o/learning.rrd" in r.stdout
+
+
+def test_view_without_a_display_says_what_to_do(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    t = time.perf_counter()
+    r = ethogram_cli("run", "intercept", "--view", cwd=tmp_path, env=env)
+    assert r.returncode == 2 and "no display" in r.stderr and "--serve" in r.stderr
+    assert time.perf_counter() - t < 30  # never a hang
+    f = tmp_path / "f.rrd"
+    ethogram.run("intercept", record=f)
+    r = ethogram_cli("view", str(f), cwd=tmp_path, env=env)
+    assert r.returncode == 2 and "no display" in r.stderr
+    r = ethogram_cli("view", "missing.rrd", cwd=tmp_path, env=env)
+    assert r.returncode == 2 and "no such recording" in r.stderr
+
+
+def test_serve_prints_the_url_serves_the_viewer_and_stops_on_ctrl_c(tmp_path: Path) -> None:
+    port = 23000 + os.getpid() % 2000
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ethogram",
+            "run",
+            "intercept",
+            "--serve",
+            "--no-record",
+            "--port",
+            str(port),
+        ],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = ""
+        deadline = time.time() + 60
+        while "serving" not in line and time.time() < deadline:
+            line = p.stderr.readline()
+        assert f"http://127.0.0.1:{port + 1}/" in line
+        with urllib.request.urlopen(f"http://127.0.0.1:{port + 1}/", timeout=10) as resp:
+            assert resp.status == 200
+    finally:
+        p.send_signal(signal.SIGINT)
+        out, _ = p.communicate(timeout=30)
+    assert p.returncode == 0
+    assert "destroyed tank" in out
+
+
+def test_ctrl_c_leaves_a_readable_recording(tmp_path: Path) -> None:
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ethogram",
+            "learn",
+            "intercept",
+            "--scenarios",
+            "3000",
+            "--out",
+            "o",
+            "--record-scenarios",
+            "every:1",
+        ],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(4)
+    p.send_signal(signal.SIGINT)
+    p.communicate(timeout=60)
+    assert p.returncode == 130
+    path = tmp_path / "o" / "learning.rrd"
+    rows = sum(
+        c.to_record_batch().num_rows
+        for c in chunks(path)
+        if c.entity_path == "/learn/reward/reward" and not c.is_static
+    )
+    assert rows > 0
+    ticks, _ = column(path, "/world/map/agents/mine", "Transform3D:translation")
+    assert len(ticks) > 100
+
+
+def test_tests_keep_reruns_files_out_of_the_home_folder() -> None:
+    home = Path.home()
+    for var in ("XDG_CONFIG_HOME", "XDG_DATA_HOME"):
+        assert not Path(os.environ[var]).is_relative_to(home / ".config")
+    assert not str(os.environ["XDG_CONFIG_HOME"]).startswith(str(home / ".config"))
+
+
+# -- the real viewer ----------------------------------------------------------------------------
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run (Debian: xvfb)")
+def test_the_real_viewer_shows_a_recording(tmp_path: Path, run_rrd) -> None:
+    path, _ = run_rrd
+    png = tmp_path / "shot.png"
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = ethogram_cli("view", str(path), "--screenshot", str(png), cwd=tmp_path, env=env)
+    assert r.returncode == 0, r.stderr
+    from PIL import Image  # matplotlib's dependency
+
+    img = np.asarray(Image.open(png).convert("RGB"), dtype=np.float32)
+    assert img.shape[0] >= 900 and img.shape[1] >= 1600
+    # not blank: the map, the road and the panels make a varied picture
+    assert img.std() > 10
+    assert len(np.unique(img.reshape(-1, 3)[::97], axis=0)) > 50
