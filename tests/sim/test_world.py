@@ -159,7 +159,7 @@ def test_field_keeps_agent_starts_clear():
             assert math.hypot(d.x - ag.start[0], d.y - ag.start[1]) >= d.r + ag.radius + 0.5 - 1e-9
 
 
-def test_same_run_in_another_process_with_other_hash_seed():
+def test_same_run_in_another_process_with_other_hash_seed(tmp_path):
     here = busy_digest(7)
     code = (
         "import importlib.util, sys\n"
@@ -168,8 +168,15 @@ def test_same_run_in_another_process_with_other_hash_seed():
         "print(m.busy_digest(7))\n"
     )
     env = dict(os.environ, PYTHONHASHSEED="12345")
+    # Run outside the repository: from its root, the source folder ethogram/ would shadow the
+    # installed package (whose ethogram.sim comes from sim/).
     out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+        cwd=tmp_path,
     )
     assert out.stdout.strip() == here
 
