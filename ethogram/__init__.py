@@ -11,16 +11,16 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
-__all__ = ["MissionError", "__version__", "learn", "load", "resume", "run"]
+__all__ = ["MissionError", "__version__", "experiment", "learn", "load", "resume", "run"]
 
 if TYPE_CHECKING:
-    from ethogram.api import learn, load, resume, run
+    from ethogram.api import experiment, learn, load, resume, run
     from ethogram.missions.errors import MissionError
 
 
 def __getattr__(name: str) -> Any:
     # Lazy, so `import ethogram` stays cheap and the CLI starts fast.
-    if name in ("learn", "load", "resume", "run"):
+    if name in ("experiment", "learn", "load", "resume", "run"):
         from ethogram import api
 
         return getattr(api, name)

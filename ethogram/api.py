@@ -9,18 +9,19 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ethogram.missions.loader import Mission
 from ethogram.missions.loader import load as _load
 from ethogram.missions.runtime import RunResult, Runtime
 
 if TYPE_CHECKING:
+    from ethogram.experiments import ExperimentProgress, ExperimentResult
     from ethogram.learner.session import LearnResult, ScenarioRow, Session
 
-__all__ = ["learn", "load", "resume", "run"]
+__all__ = ["experiment", "learn", "load", "resume", "run"]
 
 Progress = Callable[["ScenarioRow", "Session"], None]
 
@@ -113,3 +114,65 @@ def resume(
     from ethogram.learner.session import Session
 
     return Session.resume(Path(out), scenarios).run(progress)
+
+
+def experiment(
+    mission: Mission | str | Path = "intercept",
+    grid: Mapping[str, Sequence[Any]] | Iterable[str] = (),
+    *,
+    trials: int = 8,
+    seed: int | None = None,
+    scenarios: int | None = None,
+    ticks: int | None = None,
+    overrides: Iterable[str] = (),
+    executor: str = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    out: str | Path | None = None,
+    resume: bool = False,
+    progress: Callable[[ExperimentProgress], None] | None = None,
+) -> ExperimentResult:
+    """Run one learning session per grid cell and trial (see :mod:`ethogram.experiments`).
+
+    ``grid`` maps dotted keys of the mission to the values they take
+    (``{"world.obstacles.field.coverage": [0, 0.1, 0.2]}``), or is a list of ``"KEY=V1,V2"``
+    strings as on the command line; the cells are every combination. ``executor`` is
+    ``"serial"``, ``"process"`` (a local pool of ``workers``) or ``"ray"`` (``address``: a
+    cluster to join). With ``out`` the results go to that folder as sessions finish;
+    ``resume=True`` runs only the sessions its ``results.csv`` lacks.
+
+    >>> import ethogram
+    >>> res = ethogram.experiment(
+    ...     "intercept", {"world.obstacles.field.coverage": [0, 0.3]}, trials=2, scenarios=20,
+    ...     executor="serial")
+    >>> [(c.values["world.obstacles.field.coverage"], c.sessions) for c in res.summary]
+    [('0', 2), ('0.3', 2)]
+    """
+    from ethogram.experiments import Experiment, parse_grid
+
+    if isinstance(grid, Mapping):
+        flags = [f"{k}={','.join(_yaml_value(v) for v in vs)}" for k, vs in grid.items()]
+    else:
+        flags = list(grid)
+    axes = parse_grid(flags)
+    folder = Path(out) if out is not None else None
+    if resume and folder is not None and (folder / "experiment.json").is_file():
+        exp = Experiment.resume(folder)
+    else:
+        exp = Experiment(
+            _mission(mission, overrides),
+            axes,
+            trials=trials,
+            seed=seed,
+            scenarios=scenarios,
+            ticks=ticks,
+            out=folder,
+        )
+    return exp.run(executor, workers=workers, address=address, progress=progress)
+
+
+def _yaml_value(v: Any) -> str:
+    """A grid value as the YAML text an override takes (numbers, booleans, lists, strings)."""
+    import json
+
+    return v if isinstance(v, str) else json.dumps(v)

@@ -69,6 +69,20 @@ def _scenarios(text: str) -> Any:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
+def _add_set(
+    p: argparse.ArgumentParser, help: str = "override a value by its dotted path (repeatable)"
+) -> None:
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        type=_override,
+        metavar="KEY=VALUE",
+        help=help,
+    )
+
+
 def _add_record_args(p: argparse.ArgumentParser, learning: bool = False) -> None:
     where = "learning.rrd in the output folder" if learning else "run.rrd in a new runs/ folder"
     g = p.add_argument_group("recording (rerun)")
@@ -125,15 +139,7 @@ def _parser() -> argparse.ArgumentParser:
         "file:line:col: error: path: message.",
     )
     v.add_argument("missions", nargs="+", metavar="FILE_OR_NAME")
-    v.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        type=_override,
-        metavar="KEY=VALUE",
-        help="override a value by its dotted path (repeatable)",
-    )
+    _add_set(v)
     v.set_defaults(func=cmd_validate)
 
     r = sub.add_parser(
@@ -152,15 +158,7 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="tick limit (default: the mission's ticks)",
     )
-    r.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        type=_override,
-        metavar="KEY=VALUE",
-        help="override a value by its dotted path (repeatable)",
-    )
+    _add_set(r)
     r.add_argument("--json", action="store_true", help="print one JSON object instead")
     _add_record_args(r)
     r.set_defaults(func=cmd_run)
@@ -189,15 +187,7 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="tick limit per scenario (default: the learn block's)",
     )
-    lp.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        type=_override,
-        metavar="KEY=VALUE",
-        help="override a value by its dotted path (repeatable)",
-    )
+    _add_set(lp)
     lp.add_argument(
         "--out",
         default=None,
@@ -228,6 +218,88 @@ def _parser() -> argparse.ArgumentParser:
     )
     vw.set_defaults(func=cmd_view)
 
+    ex = sub.add_parser(
+        "experiment",
+        parents=[common],
+        help="learning sessions over a grid of parameters",
+        description="Run one learning session per grid cell and trial, on a process pool "
+        "(default), serially or on Ray; write results.csv, summary.csv and figures. "
+        "'ethogram experiment paper' runs the paper's obstacle-density study.",
+        epilog="Example: ethogram experiment intercept "
+        "--grid world.obstacles.field.coverage=0,0.1,0.2 --trials 4",
+    )
+    ex.add_argument(
+        "mission",
+        metavar="FILE_OR_NAME",
+        nargs="?",
+        default=None,
+        help="a mission with a learn: block, or 'paper' for the paper's study",
+    )
+    ex.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="an axis: a dotted key of the mission and its values (repeatable; cells are "
+        "every combination)",
+    )
+    ex.add_argument(
+        "--trials", type=_positive_int, default=None, help="sessions per cell (default 8)"
+    )
+    ex.add_argument(
+        "--seed",
+        type=_seed,
+        default=None,
+        help="the experiment's seed; each session's is derived from it, the cell and the "
+        "trial (default: the mission's seed)",
+    )
+    ex.add_argument(
+        "--scenarios",
+        type=_positive_int,
+        default=None,
+        help="scenarios per session (default: the learn block's)",
+    )
+    ex.add_argument("--ticks", type=_positive_int, default=None, help="tick limit per scenario")
+    _add_set(ex, "override a value for every cell (repeatable)")
+    ex.add_argument(
+        "--executor",
+        choices=["serial", "process", "ray"],
+        default="process",
+        help="where sessions run (default: process, a local process pool)",
+    )
+    ex.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="parallel sessions (default: the CPU count; for ray, the local instance's CPUs)",
+    )
+    ex.add_argument(
+        "--address",
+        default=None,
+        help="with --executor ray: the cluster to join (default: start a local Ray)",
+    )
+    ex.add_argument(
+        "--out", default=None, metavar="DIR", help="output folder (default: a new one under runs/)"
+    )
+    ex.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the experiment in --out DIR: run only the sessions not in its results.csv",
+    )
+    ex.add_argument("--json", action="store_true", help="print one JSON object instead")
+    ex.set_defaults(func=cmd_experiment)
+
+    pl = sub.add_parser(
+        "plot",
+        parents=[common],
+        help="redraw the figures of a learning or experiment folder",
+        description="Redraw the figures (PNG) of a learning output folder (reward, policy "
+        "changes and Q values per scenario) or an experiment folder (also convergence and "
+        "successful intercepts against the grid's numeric axis).",
+    )
+    pl.add_argument("folder", metavar="DIR")
+    pl.set_defaults(func=cmd_plot)
+
     g = sub.add_parser(
         "graph",
         parents=[common],
@@ -237,15 +309,7 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("mission", metavar="FILE_OR_NAME")
     g.add_argument("--format", choices=["mermaid", "dot"], default="mermaid")
     g.add_argument("--fsa", default=None, help="only this FSA")
-    g.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        type=_override,
-        metavar="KEY=VALUE",
-        help="override a value by its dotted path (repeatable)",
-    )
+    _add_set(g)
     g.set_defaults(func=cmd_graph)
     return p
 
@@ -492,6 +556,199 @@ def cmd_learn(args: argparse.Namespace) -> int:
         print(f"recording: {path}  (open it: ethogram view {path})")
     if args.serve and stream is not None:
         _serve_until_interrupted(stream)
+    return EXIT_OK
+
+
+class _ExperimentProgress:
+    """Progress of an experiment on stderr: a bar on a terminal, else a line per session."""
+
+    def __init__(self, total: int, already: int) -> None:
+        self.total = total
+        self.tty = sys.stderr.isatty()
+        self.bar: Any = None
+        if already:
+            print(f"resuming: {already} sessions already done, {total} to run", file=sys.stderr)
+        if self.tty and total:
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self.bar = Progress(
+                TextColumn("sessions"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.fields[info]}"),
+                TimeElapsedColumn(),
+                TextColumn("left"),
+                TimeRemainingColumn(),
+                console=_stderr_console(),
+                transient=True,
+            )
+            self.task = self.bar.add_task("exp", total=total, info="")
+            self.bar.start()
+
+    def __call__(self, p: Any) -> None:
+        t = p.task
+        cell = ", ".join(f"{k.rsplit('.', 1)[-1]}={v}" for k, v in p.values.items())
+        if p.error is not None:
+            what = f"FAILED: {p.error}"
+        else:
+            conv = p.row.converged_at
+            what = (
+                f"converged at {conv}" if conv is not None else "not converged"
+            ) + f", rewarded {p.row.rewarded}/{p.row.scenarios}"
+        eta = f", about {p.eta:.0f} s left" if p.eta is not None and p.eta > 0 else ""
+        line = (
+            f"[{p.done + p.failed:>{len(str(p.total))}}/{p.total}] {cell} trial {t.trial}: "
+            f"{what}  ({p.running} running, {p.elapsed:.0f} s{eta})"
+        )
+        if self.bar is not None:
+            if p.error is not None:
+                self.bar.console.print(line)
+            self.bar.update(
+                self.task,
+                completed=p.done + p.failed,
+                info=f"{p.running} running" + (f", {p.failed} failed" if p.failed else ""),
+            )
+        else:
+            print(line, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from ethogram.experiments import PAPER, Experiment
+    from ethogram.report import experiment_table
+
+    mission, grid = args.mission, list(args.grid)
+    trials, scenarios, ticks = args.trials, args.scenarios, args.ticks
+    if mission == "paper" and not Path("paper").is_file():
+        if grid:
+            raise UsageError("'paper' is the paper's study with its own grid; drop --grid")
+        mission, grid = str(PAPER["mission"]), list(PAPER["grid"])
+        trials = trials or int(PAPER["trials"])
+        scenarios = scenarios or int(PAPER["scenarios"])
+        ticks = ticks or int(PAPER["ticks"])
+    out = Path(args.out) if args.out is not None else None
+    exp: Experiment
+    if args.resume:
+        if out is None:
+            raise UsageError("--resume continues the experiment in --out DIR; give --out")
+        if (out / "experiment.json").is_file():
+            exp = Experiment.resume(out)
+            given = mission is not None or grid or args.overrides or args.seed is not None
+            if given:
+                asked = _experiment(
+                    mission or "intercept", grid, args, trials, scenarios, ticks, out
+                )
+                if asked.spec() != exp.spec():
+                    raise UsageError(
+                        f"--resume: the experiment in {out} was started with other settings; "
+                        f"give only --out {out} --resume to continue it as it was"
+                    )
+        else:
+            exp = _experiment(mission, grid, args, trials, scenarios, ticks, out)
+    else:
+        if out is None:
+            import time
+
+            name = Path(mission).stem if mission else "experiment"
+            out = Path("runs") / f"{name}-experiment-{time.strftime('%Y%m%d-%H%M%S')}"
+        elif (out / "experiment.json").is_file():
+            raise UsageError(
+                f"--out {out} already holds an experiment: continue it with --resume, or "
+                "choose another folder"
+            )
+        exp = _experiment(mission, grid, args, trials, scenarios, ticks, out)
+    already = len(exp.load_rows())
+    total = len(exp.cells) * exp.trials
+    progress = _ExperimentProgress(total - already, already)
+    try:
+        res = exp.run(args.executor, workers=args.workers, address=args.address, progress=progress)
+    except KeyboardInterrupt:
+        progress.close()
+        print(
+            f"ethogram: interrupted; what finished is in {out}/results.csv; continue with: "
+            f"ethogram experiment --out {out} --resume",
+            file=sys.stderr,
+        )
+        return 130
+    progress.close()
+    from ethogram.figures import plot_folder
+
+    figures = plot_folder(out) if out is not None else []
+    if args.json:
+        d = res.as_dict()
+        d["figures"] = [str(f) for f in figures]
+        print(json.dumps(d))
+    else:
+        from rich.console import Console
+
+        Console(width=None if sys.stdout.isatty() else 120).print(experiment_table(res))
+        print(
+            f"{res.mission}: {len(res.rows)} sessions in {len(exp.cells)} cells, "
+            f"{res.wall_time:.1f} s ({args.executor}"
+            + (f", {args.workers} workers" if args.workers else "")
+            + ")"
+        )
+        print(f"outputs: {out}/ (results.csv, summary.csv, sessions/, figures/)")
+    for f in res.failures:
+        cell = ", ".join(f"{a.key}={f[a.key]}" for a in exp.axes)
+        print(
+            f"ethogram experiment: session failed: {cell} trial {f['trial']} (seed {f['seed']}): "
+            f"{f['error']}",
+            file=sys.stderr,
+        )
+    if res.failures:
+        print(
+            f"ethogram experiment: {len(res.failures)} session(s) failed (tracebacks in "
+            f"{out}/failures.json); --resume retries them",
+            file=sys.stderr,
+        )
+        return EXIT_FAULT
+    return EXIT_OK
+
+
+def _experiment(
+    mission: str | None,
+    grid: list[str],
+    args: argparse.Namespace,
+    trials: int | None,
+    scenarios: int | None,
+    ticks: int | None,
+    out: Path | None,
+) -> Any:
+    from ethogram.experiments import Experiment, parse_grid
+
+    if mission is None:
+        raise UsageError("give a mission (a file or a bundled name), or 'paper'")
+    axes = parse_grid(grid)
+    if not axes:
+        raise UsageError(
+            "give at least one --grid KEY=V1,V2,... (or run 'ethogram experiment paper')"
+        )
+    m = _load(mission, args.overrides)
+    _print_warnings(m)
+    return Experiment(
+        m, axes, trials=trials or 8, seed=args.seed, scenarios=scenarios, ticks=ticks, out=out
+    )
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from ethogram.figures import plot_folder
+
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        raise UsageError(f"{folder}: no such folder")
+    for f in plot_folder(folder):
+        print(f)
     return EXIT_OK
 
 

@@ -7,7 +7,7 @@ from typing import Any
 from ethogram.missions.loader import Mission
 from ethogram.missions.runtime import RunResult
 
-__all__ = ["mission_summary", "run_summary"]
+__all__ = ["experiment_table", "mission_summary", "run_summary"]
 
 
 def _plural(n: int, word: str) -> str:
@@ -136,3 +136,41 @@ def learn_summary(res: Any) -> str:
     if res.out is not None:
         lines.append(f"outputs: {res.out}/ (q.json, metrics.csv, policy.yaml, session.json)")
     return "\n".join(lines)
+
+
+def experiment_table(res: Any) -> Any:
+    """The per-cell summary of an experiment as a rich table."""
+    from rich.table import Table
+
+    from ethogram.experiments import fmt_stat
+
+    t = Table(
+        title=f"{res.mission}: {res.trials} trials per cell. Mean ± s.d. of the scenarios to "
+        "convergence (a session that never converged counts at its length; then over the "
+        "converged ones only) and of the successful intercepts (% of scenarios rewarded); "
+        "sessions rewarded at least once; sessions ending with each reference policy",
+        title_justify="left",
+    )
+    for a in res.axes:
+        t.add_column(a.key.rsplit(".", 1)[-1], justify="right")
+    t.add_column("sessions", justify="right")
+    t.add_column("converged", justify="right")
+    t.add_column("to convergence", justify="right")
+    t.add_column("if converged", justify="right")
+    t.add_column("intercepts", justify="right")
+    t.add_column("rewarded", justify="right")
+    for p in res.policy_names:
+        t.add_column(p, justify="right")
+    for c in res.summary:
+        failed = f" ({c.failed} failed)" if c.failed else ""
+        t.add_row(
+            *c.values.values(),
+            f"{c.sessions}{failed}",
+            f"{c.converged}/{c.sessions}",
+            fmt_stat(c.censored_mean, c.censored_std),
+            fmt_stat(c.converged_mean, c.converged_std),
+            fmt_stat(100 * c.success_mean, 100 * c.success_std) + " %",
+            f"{c.rewarded_sessions}/{c.sessions}",
+            *(f"{100 * c.policies[p]:.0f} %" for p in res.policy_names),
+        )
+    return t

@@ -9,3 +9,7 @@ _home = tempfile.mkdtemp(prefix="ethogram-tests-")
 for var in ("XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"):
     os.environ.setdefault(var, os.path.join(_home, var.lower()))
 os.environ.setdefault("RERUN_ANALYTICS", "0")
+# Ray (the experiment executor's tests): no usage statistics, and no token written to ~/.ray for
+# the local test instances. Set before anything imports ray, which reads them at import.
+os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+os.environ.setdefault("RAY_AUTH_MODE", "disabled")

@@ -1,0 +1,151 @@
+"""Where an experiment's sessions run: in this process, on a local process pool, or on Ray.
+
+Every executor has the same shape: :meth:`Executor.map` takes a function and plain-data tasks
+and yields ``(task, result, running)`` as each finishes (in completion order; ``running`` is how
+many are still in flight), and :meth:`Executor.close` releases what it started. The function
+returns its errors instead of raising (see :func:`ethogram.experiments.run_task`), so a failed
+session is reported the same way everywhere. Results never depend on the executor: each task
+carries its own seed.
+
+- ``serial``: one after the other, here. For debugging and tiny grids.
+- ``process`` (the default): :class:`concurrent.futures.ProcessPoolExecutor` with ``workers``
+  processes (default: the CPU count). Workers are forked where the platform can and this process
+  runs no other thread (cheap, and a script needs no ``if __name__ == "__main__":`` guard);
+  otherwise spawned (forking a process with threads, rerun's for one, can deadlock), and then a
+  script that calls :func:`ethogram.experiment` needs that guard, as on macOS and Windows.
+- ``ray``: Ray tasks (``pip install 'ethogram[ray]'``). With ``address`` it joins that cluster
+  (``auto``, ``ray://host:10001``, ``host:6379``); without, it starts a local instance with
+  ``workers`` CPUs, no dashboard and no usage statistics, and shuts it down at the end.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, TypeVar
+
+from ethogram.errors import BadInput
+
+__all__ = ["EXECUTORS", "Executor", "ProcessExecutor", "RayExecutor", "SerialExecutor"]
+
+T = TypeVar("T")
+EXECUTORS = ("serial", "process", "ray")
+
+
+class Executor:
+    """Base: runs ``fn`` over tasks and yields ``(task, result, running)`` as they finish."""
+
+    name = "base"
+
+    def map(self, fn: Callable[[T], Any], tasks: Sequence[T]) -> Iterator[tuple[T, Any, int]]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release workers (also after an interruption: pending tasks are cancelled)."""
+
+
+class SerialExecutor(Executor):
+    name = "serial"
+
+    def map(self, fn: Callable[[T], Any], tasks: Sequence[T]) -> Iterator[tuple[T, Any, int]]:
+        for t in tasks:
+            yield t, fn(t), 0
+
+
+class ProcessExecutor(Executor):
+    name = "process"
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = workers or os.cpu_count() or 1
+        self.pool: Any = None
+
+    def map(self, fn: Callable[[T], Any], tasks: Sequence[T]) -> Iterator[tuple[T, Any, int]]:
+        import multiprocessing
+        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+        if not tasks:
+            return
+        n = min(self.workers, len(tasks))
+        self.pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context(_start_method()))
+        pending = {self.pool.submit(fn, t): t for t in tasks}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                t = pending.pop(f)
+                yield t, f.result(), min(n, len(pending))
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool = None
+
+
+def _start_method() -> str:
+    import multiprocessing
+    import threading
+
+    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
+        return "fork"
+    return "spawn"
+
+
+class RayExecutor(Executor):
+    name = "ray"
+
+    def __init__(self, workers: int | None = None, address: str | None = None) -> None:
+        try:
+            import ray
+        except ImportError:
+            raise BadInput(
+                "--executor ray needs Ray, which is not installed: pip install 'ethogram[ray]'"
+            ) from None
+        self.ray = ray
+        self.started = False
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+        if not ray.is_initialized():
+            try:
+                if address:
+                    ray.init(address=address, log_to_driver=False)
+                else:
+                    ray.init(
+                        num_cpus=workers or os.cpu_count() or 1,
+                        include_dashboard=False,
+                        log_to_driver=False,
+                        _temp_dir=tempfile.mkdtemp(prefix="ethogram-ray-"),
+                    )
+            except (ConnectionError, ValueError, RuntimeError) as e:
+                where = f"the Ray cluster at {address}" if address else "a local Ray instance"
+                raise BadInput(f"cannot start or join {where}: {e}") from None
+            self.started = True
+        self.workers = workers or int(ray.cluster_resources().get("CPU", 1))
+
+    def map(self, fn: Callable[[T], Any], tasks: Sequence[T]) -> Iterator[tuple[T, Any, int]]:
+        ray = self.ray
+        remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+        pending = {remote.remote(t): t for t in tasks}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                t = pending.pop(ref)
+                yield t, ray.get(ref), min(self.workers, len(pending))
+
+    def close(self) -> None:
+        if self.started:
+            self.ray.shutdown()
+            self.started = False
+
+
+def make_executor(name: str, *, workers: int | None = None, address: str | None = None) -> Executor:
+    """The executor called ``name`` (one of :data:`EXECUTORS`)."""
+    if workers is not None and workers < 1:
+        raise BadInput(f"--workers must be at least 1, found {workers}")
+    if address is not None and name != "ray":
+        raise BadInput(f"--address is for --executor ray, not {name}")
+    if name == "serial":
+        return SerialExecutor()
+    if name == "process":
+        return ProcessExecutor(workers)
+    if name == "ray":
+        return RayExecutor(workers, address)
+    raise BadInput(f"--executor must be one of {', '.join(EXECUTORS)}, found '{name}'")
