@@ -104,14 +104,19 @@ class RayExecutor(Executor):
         self.started = False
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
         if not ray.is_initialized():
+            # Workers run in an empty folder: by default Ray gives them the driver's folder as
+            # their working directory and first import path, where a folder named like a
+            # package (a checkout of ethogram, for one) would shadow the installed one.
+            env = {"working_dir": tempfile.mkdtemp(prefix="ethogram-ray-job-")}
             try:
                 if address:
-                    ray.init(address=address, log_to_driver=False)
+                    ray.init(address=address, log_to_driver=False, runtime_env=env)
                 else:
                     ray.init(
                         num_cpus=workers or os.cpu_count() or 1,
                         include_dashboard=False,
                         log_to_driver=False,
+                        runtime_env=env,
                         _temp_dir=tempfile.mkdtemp(prefix="ethogram-ray-"),
                     )
             except (ConnectionError, ValueError, RuntimeError) as e:

@@ -87,6 +87,11 @@ class QCoordinator:
         #: Set per scenario by :meth:`begin`: the exploration stream (None: greedy, no learning).
         self.rng: random.Random | None = None
         self.learning = True
+        #: Decisions from outside (the Gymnasium environment): at a decision point :meth:`act`
+        #: returns None, with the state in :attr:`waiting`, until :attr:`pending` holds the action.
+        self.external = False
+        self.pending: int | None = None
+        self.waiting: int | None = None
         self.stats = ScenarioStats()
         self._reset_scenario()
 
@@ -126,7 +131,7 @@ class QCoordinator:
         self.vector.reset(p)
         self._reset_scenario()
 
-    def act(self, p: Percept) -> Vector:
+    def act(self, p: Percept) -> Vector | None:
         bits = self.vector.bits(p)
         if (
             not self.started
@@ -135,7 +140,11 @@ class QCoordinator:
             or self.reward_flag
             or (self.timeout is not None and self.tau >= self.timeout)
         ):
-            self._decide(p, self.state_of(bits, self.current))
+            s = self.state_of(bits, self.current)
+            if self.external and self.pending is None:
+                self.waiting = s
+                return None
+            self._decide(p, s)
         self.bits_last = bits
         behaviour = self.actions[self.current]
         v = behaviour.act(p)
@@ -156,7 +165,12 @@ class QCoordinator:
         st = self.stats
         if self.started and self.learning:
             self._update(s)
-        a, explored = L.choose(s, self.rng)
+        if self.external:
+            assert self.pending is not None
+            a, explored = self.pending, False
+            self.pending = self.waiting = None
+        else:
+            a, explored = L.choose(s, self.rng)
         st.decisions += 1
         st.log.append(Decision(p.tick, s, a, explored))
         if not self.started or a != self.current:

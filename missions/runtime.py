@@ -148,13 +148,15 @@ class AgentController:
         self.assemblages = assemblages
         self.started = False
 
-    def act(self, p: Percept) -> Vector:
+    def act(self, p: Percept) -> Vector | None:
         if not self.started:
             self.started = True
             self.behaviour.enter(p)
-        vx, vy = self.behaviour.act(p)
+        v = self.behaviour.act(p)
+        if v is None:  # its coordinator waits for a decision from outside (a Gymnasium agent)
+            return None
         ms = p.max_speed
-        return (vx * ms, vy * ms)
+        return (v[0] * ms, v[1] * ms)
 
     @property
     def finished(self) -> bool:

@@ -11,18 +11,23 @@ Per tick, in this order:
 The run stops after ``max_ticks`` ticks (``timeout``), when an effect ends the scenario
 (``ended``), or when every agent is finished or inactive or an end condition holds
 (``completed``).
+
+:func:`tick_steps` is the loop as a generator, for a driver that makes some decisions from
+outside (the Gymnasium environment): a controller whose ``act`` returns ``None`` is waiting for
+one; the generator yields that agent's index and, resumed, calls ``act`` again with the same
+Percept. :func:`run_ticks` runs it to the end, where no controller may wait.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 from ethogram.sim.percept import Percept
 from ethogram.sim.world import World
 
-__all__ = ["Controller", "Outcome", "TickObserver", "run_ticks"]
+__all__ = ["Controller", "Outcome", "TickObserver", "run_ticks", "tick_steps"]
 
 
 class Controller(Protocol):
@@ -30,8 +35,9 @@ class Controller(Protocol):
 
     finished: bool
 
-    def act(self, p: Percept) -> tuple[float, float]:
-        """The velocity command (m/s) for this tick."""
+    def act(self, p: Percept) -> tuple[float, float] | None:
+        """The velocity command (m/s) for this tick; ``None`` when it waits for a decision
+        from outside (only under :func:`tick_steps`)."""
         ...
 
 
@@ -60,6 +66,28 @@ def run_ticks(
     observer: TickObserver | None = None,
 ) -> Outcome:
     """Run ``world`` with one controller per agent until it ends or ``max_ticks`` have passed."""
+    steps = tick_steps(world, controllers, max_ticks, end_when=end_when, observer=observer)
+    try:
+        waiting = next(steps)
+    except StopIteration as done:
+        return done.value  # type: ignore[no-any-return]
+    steps.close()
+    raise RuntimeError(
+        f"the controller of agent {world.agents[waiting].name} waits for an outside decision; "
+        "drive such a run with tick_steps"
+    )
+
+
+def tick_steps(
+    world: World,
+    controllers: Sequence[Controller],
+    max_ticks: int,
+    *,
+    end_when: Callable[[World], str | None] | None = None,
+    observer: TickObserver | None = None,
+) -> Generator[int, None, Outcome]:
+    """The tick loop as a generator: yields the index of an agent whose controller waits for a
+    decision (see the module docstring); returns the :class:`Outcome`."""
     agents = world.agents
     pairs = list(zip(agents, controllers, strict=True))
     percept = world.percept
@@ -71,7 +99,11 @@ def run_ticks(
         for ag, ctl in pairs:
             if ag.active:
                 p = percept(ag.index)
-                vx, vy = ctl.act(p)
+                v = ctl.act(p)
+                while v is None:  # it waits for a decision from outside
+                    yield ag.index
+                    v = ctl.act(p)
+                vx, vy = v
                 command(ag.index, vx, vy)
                 if p.outbox:
                     requested = True
