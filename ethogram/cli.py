@@ -289,6 +289,17 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("--json", action="store_true", help="print one JSON object instead")
     ex.set_defaults(func=cmd_experiment)
 
+    sc = sub.add_parser(
+        "schema",
+        parents=[common],
+        help="print the JSON Schema of mission files",
+        description="Print the JSON Schema (draft 2020-12) of mission files, generated from the "
+        "model the loader validates with. Save it and point editors at it with a first line "
+        "'# yaml-language-server: $schema=mission.schema.json' (the bundled missions do).",
+    )
+    sc.add_argument("--out", default=None, metavar="FILE", help="write it to FILE instead")
+    sc.set_defaults(func=cmd_schema)
+
     pl = sub.add_parser(
         "plot",
         parents=[common],
@@ -739,6 +750,20 @@ def _experiment(
     return Experiment(
         m, axes, trials=trials or 8, seed=args.seed, scenarios=scenarios, ticks=ticks, out=out
     )
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    from ethogram.missions.model import json_schema
+
+    text = json.dumps(json_schema(), indent=1) + "\n"
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        from ethogram.learner.session import atomic_write
+
+        atomic_write(Path(args.out), text)
+        print(f"wrote {args.out}")
+    return EXIT_OK
 
 
 def cmd_plot(args: argparse.Namespace) -> int:

@@ -1,4 +1,4 @@
-# yaml-language-server: $schema=https://ethogram.invalid/schema/mission.json
+# yaml-language-server: $schema=mission.schema.json
 #
 # forage: a robot collects the cans scattered over a field and brings them home.
 #

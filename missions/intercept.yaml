@@ -1,4 +1,4 @@
-# yaml-language-server: $schema=https://ethogram.invalid/schema/mission.json
+# yaml-language-server: $schema=mission.schema.json
 #
 # intercept: the anti-tank mine of Martinson, Stoytchev and Arkin, "Robot Behavioral Selection
 # Using Q-learning" (IROS 2002).

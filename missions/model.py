@@ -51,6 +51,7 @@ __all__ = [
     "MissionBase",
     "StateModel",
     "WorldModel",
+    "json_schema",
     "mission_model",
 ]
 
@@ -443,3 +444,15 @@ def mission_model() -> type[BaseModel]:
     return _mission_model(
         (tuple(TRIGGERS.names()), tuple(ASSEMBLAGES.names()), tuple(SCHEMAS.names()))
     )
+
+
+def json_schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of a mission file, generated from :func:`mission_model`,
+    the model the loader validates with (so the two cannot drift). Editors use it through a
+    ``# yaml-language-server: $schema=...`` line. It checks types, keys and ranges; names,
+    guards and the FSA graph are checked by ``ethogram validate`` only."""
+    schema = mission_model().model_json_schema()
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        **schema,
+    }

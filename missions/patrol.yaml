@@ -1,4 +1,4 @@
-# yaml-language-server: $schema=https://ethogram.invalid/schema/mission.json
+# yaml-language-server: $schema=mission.schema.json
 #
 # patrol: two robots patrol the four corners of a yard in opposite directions.
 #
