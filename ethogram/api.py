@@ -26,20 +26,30 @@ __all__ = ["experiment", "learn", "load", "resume", "run"]
 Progress = Callable[["ScenarioRow", "Session"], None]
 
 
-def load(mission: str | Path, overrides: Iterable[str] = ()) -> Mission:
+def load(mission: str | Path, overrides: Iterable[str] = (), stubs: Iterable[str] = ()) -> Mission:
     """Load and validate a mission file, or a bundled mission by name (``"intercept"``).
 
-    ``overrides`` are ``KEY=VALUE`` strings (``"world.dt=0.05"``), applied before validation.
-    Raises :class:`ethogram.missions.MissionError` listing every problem.
+    ``overrides`` are ``KEY=VALUE`` strings (``"world.dt=0.05"``), applied before validation;
+    ``stubs`` replace triggers or assemblages by name (``"NEAR=true"``, ``"NEAR=0:false,50:true"``,
+    ``"INTERCEPT=Stop"``; see :mod:`ethogram.missions.stubs`). Raises
+    :class:`ethogram.missions.MissionError` listing every problem.
     """
-    return _load(mission, overrides)
+    return _load(mission, overrides, stubs)
 
 
-def _mission(mission: Mission | str | Path, overrides: Iterable[str]) -> Mission:
-    overrides = tuple(overrides)
+def _mission(
+    mission: Mission | str | Path, overrides: Iterable[str], stubs: Iterable[str] = ()
+) -> Mission:
+    overrides, stubs = tuple(overrides), tuple(stubs)
     if isinstance(mission, Mission):
+        if stubs:
+            from ethogram.missions.loader import load_source
+            from ethogram.missions.source import load_text
+
+            src = load_text(mission.source.text, mission.source.file)
+            return load_source(src, mission.path, (*mission.overrides, *overrides), stubs)
         return mission.replace(overrides) if overrides else mission
-    return _load(mission, overrides)
+    return _load(mission, overrides, stubs)
 
 
 def run(
@@ -48,6 +58,7 @@ def run(
     seed: int | None = None,
     ticks: int | None = None,
     overrides: Iterable[str] = (),
+    stubs: Iterable[str] = (),
     record: str | Path | None = None,
 ) -> RunResult:
     """Run every agent's FSA as drawn, once, and return the :class:`RunResult`.
@@ -55,7 +66,7 @@ def run(
     ``seed`` defaults to the mission's ``seed``; ``ticks`` to its ``ticks``. With ``record`` the
     run is recorded to that ``.rrd`` file (see :mod:`ethogram.recording`).
     """
-    rt = Runtime(_mission(mission, overrides), seed)
+    rt = Runtime(_mission(mission, overrides, stubs), seed)
     if record is None:
         return rt.run(ticks=ticks)
     from ethogram.recording import record_run
@@ -71,6 +82,7 @@ def learn(
     scenarios: int | None = None,
     ticks: int | None = None,
     overrides: Iterable[str] = (),
+    stubs: Iterable[str] = (),
     out: str | Path | None = None,
     progress: Progress | None = None,
     record: str | Path | None = None,
@@ -88,7 +100,7 @@ def learn(
     from ethogram.learner.session import Session
 
     s = Session(
-        _mission(mission, overrides),
+        _mission(mission, overrides, stubs),
         seed,
         scenarios=scenarios,
         ticks=ticks,
@@ -125,6 +137,7 @@ def experiment(
     scenarios: int | None = None,
     ticks: int | None = None,
     overrides: Iterable[str] = (),
+    stubs: Iterable[str] = (),
     executor: str = "process",
     workers: int | None = None,
     address: str | None = None,
@@ -160,7 +173,7 @@ def experiment(
         exp = Experiment.resume(folder)
     else:
         exp = Experiment(
-            _mission(mission, overrides),
+            _mission(mission, overrides, stubs),
             axes,
             trials=trials,
             seed=seed,

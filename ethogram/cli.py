@@ -81,6 +81,16 @@ def _add_set(
         metavar="KEY=VALUE",
         help=help,
     )
+    p.add_argument(
+        "--stub",
+        dest="stubs",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="replace a trigger (true, false, or a script TICK:VALUE,... such as "
+        "0:false,120:true) or an assemblage (a library assemblage such as Stop) by name, "
+        "to test a mission's logic (repeatable)",
+    )
 
 
 def _add_record_args(p: argparse.ArgumentParser, learning: bool = False) -> None:
@@ -325,10 +335,10 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _load(name: str, overrides: Sequence[str]):  # type: ignore[no-untyped-def]
+def _load(name: str, overrides: Sequence[str], stubs: Sequence[str] = ()):  # type: ignore[no-untyped-def]
     from ethogram.api import load
 
-    return load(name, overrides)
+    return load(name, overrides, stubs)
 
 
 def _print_warnings(m: Any) -> None:
@@ -343,7 +353,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     bad = 0
     for name in args.missions:
         try:
-            m = _load(name, args.overrides)
+            m = _load(name, args.overrides, args.stubs)
         except MissionError as e:
             bad += 1
             print(e, file=sys.stderr)
@@ -386,7 +396,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from ethogram.missions.runtime import Runtime
     from ethogram.report import run_summary
 
-    m = _load(args.mission, args.overrides)
+    m = _load(args.mission, args.overrides, args.stubs)
     _print_warnings(m)
     rt = Runtime(m, args.seed)
     path = _record_path(args, _new_out(m.name, rt.seed) / "run.rrd")
@@ -495,6 +505,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
                 ("--seed", args.seed),
                 ("--ticks", args.ticks),
                 ("--set", args.overrides),
+                ("--stub", args.stubs),
                 ("--out", args.out),
             )
             if v
@@ -506,7 +517,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
             )
         session = Session.resume(Path(args.resume), args.scenarios)
     else:
-        m = _load(args.mission or "intercept", args.overrides)
+        m = _load(args.mission or "intercept", args.overrides, args.stubs)
         _print_warnings(m)
         if m.model.learn is None:
             raise UsageError(
@@ -654,7 +665,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             raise UsageError("--resume continues the experiment in --out DIR; give --out")
         if (out / "experiment.json").is_file():
             exp = Experiment.resume(out)
-            given = mission is not None or grid or args.overrides or args.seed is not None
+            given = (
+                mission is not None or grid or args.overrides or args.stubs or args.seed is not None
+            )
             if given:
                 asked = _experiment(
                     mission or "intercept", grid, args, trials, scenarios, ticks, out
@@ -745,7 +758,7 @@ def _experiment(
         raise UsageError(
             "give at least one --grid KEY=V1,V2,... (or run 'ethogram experiment paper')"
         )
-    m = _load(mission, args.overrides)
+    m = _load(mission, args.overrides, args.stubs)
     _print_warnings(m)
     return Experiment(
         m, axes, trials=trials or 8, seed=args.seed, scenarios=scenarios, ticks=ticks, out=out
@@ -792,7 +805,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
     from ethogram.missions.graph import to_dot, to_mermaid
     from ethogram.sim.registry import did_you_mean
 
-    m = _load(args.mission, args.overrides)
+    m = _load(args.mission, args.overrides, args.stubs)
     if args.fsa is not None and args.fsa not in m.model.fsa:
         names = list(m.model.fsa)
         raise UsageError(

@@ -30,16 +30,16 @@ class Origin:
     """Where a value came from: a file position (1-based line and column; line 0 for the file as a
     whole) or a ``--set`` flag."""
 
-    file: str
+    file: str  # the file, or the flag (``--set``, ``--stub``) a value came from
     line: int
     col: int
-    override: str | None = None  # the full ``KEY=VALUE`` text when the value came from --set
-    #: Which ``--set`` flag, counting from 0 in command-line order (diagnostics sort by it).
+    override: str | None = None  # the flag's full text (``KEY=VALUE``) when a flag gave the value
+    #: Which flag, counting from 0 in command-line order (diagnostics sort by it).
     seq: int = 0
 
     def __str__(self) -> str:
         if self.override is not None:
-            return f"--set {self.override}"
+            return f"{self.file} {self.override}"
         if self.line <= 0:  # about the file as a whole (cannot read it, no such mission)
             return self.file
         return f"{self.file}:{self.line}:{self.col}"

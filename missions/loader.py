@@ -22,6 +22,7 @@ from ethogram.missions.errors import (
     Origin,
 )
 from ethogram.missions.source import Source, apply_override, load_file, load_text
+from ethogram.missions.stubs import stub_override
 from ethogram.sim.registry import did_you_mean
 
 __all__ = ["Mission", "bundled", "bundled_path", "load", "load_source", "loads", "resolve"]
@@ -85,8 +86,11 @@ def resolve(name_or_path: str | Path) -> Path:
     raise MissionNotFound([Diagnostic(Origin(str(name_or_path), 0, 0), (), msg, code="io")])
 
 
-def load_source(src: Source, path: str, overrides: Iterable[str] = ()) -> Mission:
-    """Apply overrides to a parsed document and validate it."""
+def load_source(
+    src: Source, path: str, overrides: Iterable[str] = (), stubs: Iterable[str] = ()
+) -> Mission:
+    """Apply overrides, then stubs (see :mod:`ethogram.missions.stubs`), to a parsed document
+    and validate it. The mission's ``overrides`` include the stubs, as the overrides they are."""
     overrides = tuple(overrides)
     problems: list[Diagnostic] = []
     for i, o in enumerate(overrides):
@@ -94,6 +98,15 @@ def load_source(src: Source, path: str, overrides: Iterable[str] = ()) -> Missio
             apply_override(src, o, seq=i)
         except MissionError as e:
             problems += e.diagnostics
+    stubbed = []
+    for i, text in enumerate(stubs, start=len(overrides)):
+        try:
+            o = stub_override(src.data, text, seq=i)
+            apply_override(src, o, seq=i, flag="--stub", shown=text)
+            stubbed.append(o)
+        except MissionError as e:
+            problems += e.diagnostics
+    overrides = (*overrides, *stubbed)
     if problems:
         raise MissionError(problems)
     model, diags = check(src)
@@ -102,12 +115,16 @@ def load_source(src: Source, path: str, overrides: Iterable[str] = ()) -> Missio
     return Mission(model, src, path, overrides, tuple(d for d in diags if d.severity == "warning"))
 
 
-def load(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Mission:
+def load(
+    name_or_path: str | Path, overrides: Iterable[str] = (), stubs: Iterable[str] = ()
+) -> Mission:
     """Load and validate a mission file or a bundled mission by name."""
     path = resolve(name_or_path)
-    return load_source(load_file(path), str(path), overrides)
+    return load_source(load_file(path), str(path), overrides, stubs)
 
 
-def loads(text: str, name: str = "<string>", overrides: Iterable[str] = ()) -> Mission:
+def loads(
+    text: str, name: str = "<string>", overrides: Iterable[str] = (), stubs: Iterable[str] = ()
+) -> Mission:
     """Load and validate a mission from YAML text."""
-    return load_source(load_text(text, name), name, overrides)
+    return load_source(load_text(text, name), name, overrides, stubs)

@@ -526,18 +526,22 @@ def _split_path(key: str) -> tuple[list[str | int], list[int]] | None:
     return parts, ends
 
 
-def apply_override(src: Source, text: str, seq: int = 0) -> None:
-    """Set the value at a dotted path from ``KEY=VALUE`` (the ``--set`` flag).
+def apply_override(
+    src: Source, text: str, seq: int = 0, *, flag: str = "--set", shown: str | None = None
+) -> None:
+    """Set the value at a dotted path from ``KEY=VALUE`` (the ``--set`` flag; ``flag`` and
+    ``shown`` name another flag that was translated into this one, for the messages).
 
     Missing mappings along the path are created; list items are addressed by index
     (``agents.mine.start.0`` or ``...start[0]``). The value is YAML, read with the file's rules.
     ``seq`` is the flag's place on the command line (its diagnostics sort by it).
     Raises :class:`MissionError` pointing at the flag when the text does not fit.
     """
-    flag = Origin("--set", 1, 1, text, seq)
+    shown = text if shown is None else shown
+    origin = Origin(flag, 1, 1, shown, seq)
 
     def fail(msg: str, col: int = 1) -> MissionError:
-        o = Origin("--set", 1, col, text, seq)
+        o = Origin(flag, 1, col, shown, seq)
         return MissionError([Diagnostic(o, (), msg, code="override")])
 
     key, sep, value = text.partition("=")
@@ -548,7 +552,7 @@ def apply_override(src: Source, text: str, seq: int = 0) -> None:
     if split is None:
         raise fail(f"'{key}' is not a dotted path such as world.dt or agents.mine.start.0")
     parts, ends = split
-    parsed = load_text(value, "--set", override=text, col0=len(key) + 1, seq=seq)
+    parsed = load_text(value, flag, override=shown, col0=len(key) + 1, seq=seq)
     node: Any = src.data
     if not isinstance(node, dict):
         raise fail("the mission is not a mapping, so nothing can be set in it")
@@ -565,7 +569,7 @@ def apply_override(src: Source, text: str, seq: int = 0) -> None:
             else:
                 if part not in node or node[part] is None:
                     node[part] = {}
-                    src.values[(*path, part)] = flag
+                    src.values[(*path, part)] = origin
                 node = node[part]
         elif isinstance(node, list):
             if not isinstance(part, int):
@@ -589,7 +593,7 @@ def apply_override(src: Source, text: str, seq: int = 0) -> None:
     for table in (src.values, src.keys, src.spans):
         for p in [p for p in table if p[: len(path)] == path]:
             del table[p]
-    src.keys[path] = flag
+    src.keys[path] = origin
     for sub, o in parsed.values.items():
         src.values[(*path, *sub)] = o
     for sub, o in parsed.keys.items():

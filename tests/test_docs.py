@@ -39,3 +39,27 @@ def test_getting_started_shows_the_real_run_output() -> None:
     assert summary.replace("\n\n", "\n") in guide.replace("\n\n", "\n")
     r = ethogram.run("intercept", seed=1)
     assert run_summary(r, 0.1).replace("\n\n", "\n") in guide.replace("\n\n", "\n")
+
+
+def test_the_api_page_runs_as_shown() -> None:
+    """docs/api.md is a doctest: every output on it is what the code gives."""
+    import doctest
+
+    import pytest
+
+    pytest.importorskip("gymnasium")  # its Gymnasium section
+    page = Path(__file__).parent.parent / "docs" / "api.md"
+    result = doctest.testfile(
+        str(page),
+        module_relative=False,
+        optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE,
+    )
+    assert result.attempted > 20
+    assert result.failed == 0, "docs/api.md: see the doctest report above"
+
+
+def test_getting_started_shows_the_real_stub_run() -> None:
+    guide = (DOCS / "getting-started.md").read_text()
+    stubs = ["NEAR=0:false,100:true", "CAN_INTERCEPT=true"]
+    r = ethogram.run("intercept", seed=1, stubs=stubs)
+    assert run_summary(r, 0.1).replace("\n\n", "\n") in guide.replace("\n\n", "\n")

@@ -6,13 +6,18 @@ the wall clock. Every trigger also takes ``debounce: k``.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import deque
 from typing import Annotated, Literal
 
+from pydantic import field_validator
+
 from ethogram.sim.geometry import collision_course, nearest_point_intercept
 from ethogram.sim.params import (
     BuildContext,
+    Count,
+    Flag,
     Location,
     NonNegative,
     Positive,
@@ -57,6 +62,49 @@ def immediate(pr: _Empty, ctx: BuildContext) -> Trigger:
 def never(pr: _Empty, ctx: BuildContext) -> Trigger:
     """Always false: a transition that never fires (useful while drafting a mission)."""
     return Constant(False)
+
+
+# -- Script -------------------------------------------------------------------------------------
+class ScriptParams(TriggerParams):
+    at: list[tuple[Count, Flag]] = param(
+        ...,
+        "the value from each tick on, as [[tick, true|false], ...] with ticks increasing; "
+        "false before the first",
+    )
+
+    @field_validator("at")
+    @classmethod
+    def _increasing(cls, v: list[tuple[int, bool]]) -> list[tuple[int, bool]]:
+        if not v:
+            raise ValueError("expected at least one [tick, value] pair")
+        ticks = [t for t, _ in v]
+        if any(b <= a for a, b in itertools.pairwise(ticks)):
+            raise ValueError(f"expected increasing ticks, found {ticks}")
+        return v
+
+
+class _Script(Trigger):
+    __slots__ = ("ticks", "values")
+
+    def __init__(self, at: list[tuple[int, bool]]) -> None:
+        super().__init__()
+        self.ticks = [t for t, _ in at]
+        self.values = [v for _, v in at]
+
+    def evaluate(self, p: Percept) -> bool:
+        value = False
+        for t, v in zip(self.ticks, self.values, strict=True):
+            if p.tick < t:
+                break
+            value = v
+        return value
+
+
+@trigger("Script", ScriptParams)
+def script(pr: ScriptParams, ctx: BuildContext) -> Trigger:
+    """A scripted value by the scenario's tick: ``at: [[0, false], [50, true]]`` is false until
+    tick 50, then true. For testing a mission's logic without tuning a world (``--stub``)."""
+    return _Script(list(pr.at))
 
 
 # -- AtGoal -------------------------------------------------------------------------------------

@@ -21,7 +21,12 @@ from ethogram.triggers import TRIGGERS, Trigger
 BOUNDS = (-50.0, -50.0, 50.0, 50.0)
 ROADS = {"r": Road("r", ((0.0, 0.0), (10.0, 0.0)))}
 PLACES = {"home": (3.0, 4.0)}
-REQUIRED: dict[str, Any] = {"goal": [1.0, 2.0], "seconds": 1.0, "road": "r"}
+REQUIRED: dict[str, Any] = {
+    "goal": [1.0, 2.0],
+    "seconds": 1.0,
+    "road": "r",
+    "at": [[0, False], [10, True]],
+}
 
 
 def make_percept(

@@ -525,3 +525,15 @@ def test_every_trigger_rejects_unknown_keys(name, default_kw):
     model = TRIGGERS.get(name).params
     with pytest.raises(ValidationError):
         model.model_validate({**default_kw(name), "bogus": 1})
+
+
+def test_script_gives_its_value_from_each_tick_on(make_trigger, make_percept):
+    t = make_trigger("Script", at=[[3, True], [5, False], [8, True]])
+    values = [t(make_percept(tick=k, stamp=k)) for k in range(10)]
+    assert values == [False] * 3 + [True] * 2 + [False] * 3 + [True] * 2
+
+
+@pytest.mark.parametrize("at", [[], [[5, True], [5, False]], [[-1, True]], [[0, "yes"]]])
+def test_script_rejects_bad_schedules(at):
+    with pytest.raises(ValidationError):
+        TRIGGERS.get("Script").params.model_validate({"use": "Script", "at": at})
