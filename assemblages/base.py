@@ -59,7 +59,7 @@ def motor_schema(
     params: type[P],
     *,
     reach: Callable[[P], float] | None = None,
-    source: str = "ethogram",
+    source: str | None = None,
 ) -> Callable[[Callable[[P, BuildContext], SchemaFn]], Callable[[P, BuildContext], SchemaFn]]:
     """Register the decorated builder as motor schema ``name`` with parameter model ``params``.
 

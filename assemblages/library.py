@@ -138,7 +138,7 @@ def assemblage_kind(
     *,
     effect_defaults: Mapping[str, Any] | None = None,
     required: Mapping[str, Any] | None = None,
-    source: str = "ethogram",
+    source: str | None = None,
 ) -> AssemblageKind:
     """Define and register an assemblage template (see the module docstring).
 

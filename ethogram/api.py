@@ -34,13 +34,22 @@ def load(mission: str | Path, overrides: Iterable[str] = (), stubs: Iterable[str
     ``"INTERCEPT=Stop"``; see :mod:`ethogram.missions.stubs`). Raises
     :class:`ethogram.missions.MissionError` listing every problem.
     """
+    _plugins()
     return _load(mission, overrides, stubs)
+
+
+def _plugins() -> None:
+    """Load the installed plugins (once), so their entries are known to every mission."""
+    from ethogram.plugins import load_plugins
+
+    load_plugins()
 
 
 def _mission(
     mission: Mission | str | Path, overrides: Iterable[str], stubs: Iterable[str] = ()
 ) -> Mission:
     overrides, stubs = tuple(overrides), tuple(stubs)
+    _plugins()
     if isinstance(mission, Mission):
         if stubs:
             from ethogram.missions.loader import load_source

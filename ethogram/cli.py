@@ -129,6 +129,15 @@ def _add_record_args(p: argparse.ArgumentParser, learning: bool = False) -> None
 def _parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    common.add_argument(
+        "--plugin",
+        dest="plugins",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import MODULE first: a plugin that adds motor schemas, triggers or assemblages "
+        "(repeatable; installed plugins load by themselves)",
+    )
     p = _Parser(
         prog="ethogram",
         description="Behaviour-based robot missions: validate, run and draw YAML missions of "
@@ -309,6 +318,16 @@ def _parser() -> argparse.ArgumentParser:
     )
     sc.add_argument("--out", default=None, metavar="FILE", help="write it to FILE instead")
     sc.set_defaults(func=cmd_schema)
+
+    rf = sub.add_parser(
+        "reference",
+        parents=[common],
+        help="print the library: every trigger, motor schema and assemblage",
+        description="Print every trigger, motor schema and assemblage known now (plugins' "
+        "included, with where they come from) as Markdown: what each computes, its parameters "
+        "with types, units and defaults.",
+    )
+    rf.set_defaults(func=cmd_reference)
 
     pl = sub.add_parser(
         "plot",
@@ -779,6 +798,13 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_reference(args: argparse.Namespace) -> int:
+    from ethogram.reference import library_reference
+
+    sys.stdout.write(library_reference())
+    return EXIT_OK
+
+
 def cmd_plot(args: argparse.Namespace) -> int:
     from ethogram.figures import plot_folder
 
@@ -817,14 +843,33 @@ def cmd_graph(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _plugin_flags(argv: Sequence[str]) -> list[str]:
+    out = []
+    for i, a in enumerate(argv):
+        if a == "--":
+            break
+        if a == "--plugin" and i + 1 < len(argv):
+            out.append(argv[i + 1])
+        elif a.startswith("--plugin="):
+            out.append(a.split("=", 1)[1])
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``ethogram`` command; returns the exit code."""
     parser = _parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    # --plugin may come before or after the command; a subcommand's default would hide the
+    # top level's, so collect them from the command line itself.
+    args.plugins = _plugin_flags(argv)
     func: Callable[[argparse.Namespace], int] = args.func
     from ethogram.missions.errors import MissionError
 
     try:
+        from ethogram.plugins import load_plugins
+
+        load_plugins(args.plugins)
         return func(args)
     except MissionError as e:
         print(e, file=sys.stderr)

@@ -154,6 +154,7 @@ class Task:
     overrides: tuple[str, ...]  # the mission's own, then the cell's
     scenarios: int | None
     ticks: int | None
+    plugins: tuple[str, ...] = ()  # --plugin modules the mission needs (installed ones load)
 
     @property
     def key(self) -> tuple[int, int]:
@@ -191,7 +192,9 @@ def run_task(task: Task) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         from ethogram.learner.session import Session
+        from ethogram.plugins import load_plugins
 
+        load_plugins(task.plugins)
         m = load_source(
             load_text(task.mission_text, task.mission_path), task.mission_path, task.overrides
         )
@@ -401,6 +404,10 @@ class Experiment:
         self.scenarios = scenarios
         self.ticks = ticks
         self.out = out
+        from ethogram.plugins import loaded
+
+        #: the --plugin modules loaded here, for the workers (and a resume) to load too
+        self.plugins = tuple(k.split(" ", 1)[1] for k in loaded() if k.startswith("module "))
         self.cells = [tuple(combo) for combo in itertools.product(*(a.values for a in self.axes))]
         self._check_cells()
 
@@ -444,6 +451,7 @@ class Experiment:
                         overrides=(*self.mission.overrides, *cell_over),
                         scenarios=self.scenarios,
                         ticks=self.ticks,
+                        plugins=self.plugins,
                     )
                 )
         return out
@@ -468,10 +476,14 @@ class Experiment:
             "seed": self.seed,
             "scenarios": self.scenarios,
             "ticks": self.ticks,
+            "plugins": list(self.plugins),
         }
 
     @classmethod
     def from_spec(cls, spec: dict[str, Any], out: Path | None = None) -> Experiment:
+        from ethogram.plugins import load_plugins
+
+        load_plugins(spec.get("plugins", ()))
         m = spec["mission"]
         mission = load_source(load_text(m["text"], m["path"]), m["path"], m["overrides"])
         return cls(

@@ -47,9 +47,10 @@ except ImportError as e:  # pragma: no cover - depends on the installation
         "ethogram.gym needs Gymnasium, which is not installed: pip install 'ethogram[gym]'"
     ) from e
 
+from ethogram.api import load
 from ethogram.errors import BadInput
 from ethogram.learner.session import Session
-from ethogram.missions.loader import Mission, bundled, bundled_path, load
+from ethogram.missions.loader import Mission, bundled, bundled_path
 from ethogram.sim.loop import tick_steps
 
 __all__ = ["MissionEnv", "make_env", "register_envs"]

@@ -124,12 +124,19 @@ def model_table(model: type[BaseModel], skip: tuple[str, ...] = ()) -> str:
 
 
 def _entry_docs(
-    names: list[str], get: Callable[[str], Any], heading: str, skip: tuple[str, ...] = ()
+    names: list[str],
+    get: Callable[[str], Any],
+    heading: str,
+    skip: tuple[str, ...] = (),
+    source: Callable[[str], str] | None = None,
 ) -> str:
     out = []
     for name in names:
         e = get(name)
         out.append(f"{heading} `{name}`\n")
+        origin = source(name) if source is not None else "ethogram"
+        if origin != "ethogram":
+            out.append(f"*From {origin}.*\n")
         out.append(e.doc.strip() + "\n")
         table = model_table(e.params, skip)
         if table.count("\n") > 1:
@@ -181,6 +188,23 @@ def generated_sections() -> dict[str, str]:
         "schemas": _entry_docs(SCHEMAS.names(), SCHEMAS.get, "####"),
         "assemblages": _entry_docs(ASSEMBLAGES.names(), ASSEMBLAGES.get, "####", effects),
     }
+
+
+def library_reference() -> str:
+    """Every motor schema, trigger and assemblage registered now, plugins' included (with their
+    source), as Markdown: what ``ethogram reference`` prints."""
+    from ethogram.assemblages import ASSEMBLAGES, SCHEMAS, Effects
+    from ethogram.triggers import TRIGGERS
+
+    parts = ["# The library\n"]
+    for title, reg, skip in (
+        ("Triggers", TRIGGERS, ()),
+        ("Motor schemas", SCHEMAS, ()),
+        ("Assemblages", ASSEMBLAGES, tuple(Effects.model_fields)),
+    ):
+        parts.append(f"## {title}\n")
+        parts.append(_entry_docs(reg.names(), reg.get, "###", skip, reg.source))
+    return "\n".join(parts)
 
 
 _BLOCK = re.compile(

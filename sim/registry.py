@@ -7,11 +7,40 @@ suggestions for misspelt names, one exception per failure, and clashes named wit
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 from collections.abc import Iterable, Iterator
 from typing import Generic, TypeVar
 
-__all__ = ["Registry", "RegistryClash", "UnknownEntry", "did_you_mean", "suggest"]
+__all__ = [
+    "Registry",
+    "RegistryClash",
+    "UnknownEntry",
+    "current_source",
+    "did_you_mean",
+    "registering_from",
+    "suggest",
+]
+
+#: Who is registering entries now (a plugin being loaded), innermost last.
+_SOURCES: list[str] = []
+
+
+@contextlib.contextmanager
+def registering_from(source: str) -> Iterator[None]:
+    """Entries registered inside the block without an explicit source come from ``source``
+    (``"plugin 'demo' (ethogram_demo)"``): clash messages and the reference name it."""
+    _SOURCES.append(source)
+    try:
+        yield
+    finally:
+        _SOURCES.pop()
+
+
+def current_source() -> str:
+    """The source of entries registered now: the plugin being loaded, or ``"ethogram"``."""
+    return _SOURCES[-1] if _SOURCES else "ethogram"
+
 
 T = TypeVar("T")
 
@@ -70,8 +99,10 @@ class Registry(Generic[T]):
         self._entries: dict[str, T] = {}
         self._sources: dict[str, str] = {}
 
-    def register(self, name: str, entry: T, source: str = "ethogram") -> T:
-        """Add ``entry`` as ``name``; a second entry with the same name is an error naming both."""
+    def register(self, name: str, entry: T, source: str | None = None) -> T:
+        """Add ``entry`` as ``name`` (from ``source``, default :func:`current_source`); a second
+        entry with the same name is an error naming both."""
+        source = source or current_source()
         if name in self._entries:
             raise RegistryClash(
                 f"{self.kind} '{name}' from {source} clashes with '{name}' from "

@@ -239,7 +239,7 @@ TRIGGERS: Registry[TriggerKind] = Registry("trigger")
 
 
 def trigger(
-    name: str, params: type[P], *, source: str = "ethogram"
+    name: str, params: type[P], *, source: str | None = None
 ) -> Callable[[Callable[[P, BuildContext], Trigger]], Callable[[P, BuildContext], Trigger]]:
     """Register the decorated builder as trigger ``name``; its docstring documents it."""
 

@@ -1,0 +1,95 @@
+"""Plugins: motor schemas, triggers and assemblages from other packages.
+
+A plugin is a Python module that registers entries with the same decorators the library uses
+(:func:`ethogram.assemblages.motor_schema`, :func:`ethogram.triggers.trigger`,
+:func:`ethogram.assemblages.assemblage_kind`). Its entries get the same parameter validation, error
+messages (did-you-mean included), JSON Schema and reference documentation as the built-ins.
+
+Two ways in, never from a mission file (a mission file can never import code):
+
+- **Entry points**: a package declares, in its ``pyproject.toml``,
+
+  .. code-block:: toml
+
+      [project.entry-points."ethogram.plugins"]
+      demo = "ethogram_demo"            # a module to import, or "module:function" to call
+
+  and every ``ethogram`` command and ``ethogram.load`` load it once installed.
+- **Explicitly**: ``ethogram --plugin MODULE COMMAND ...`` (repeatable) imports ``MODULE``, for
+  plugins that are not installed as packages (a file next to the mission, on ``PYTHONPATH``).
+
+A plugin entry whose name is taken is an error that names both sources
+(``trigger 'Near' from plugin 'demo' (ethogram_demo) clashes with 'Near' from ethogram``); a
+plugin that cannot be imported is an error that names it. Both exit with code 2.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+from collections.abc import Iterable
+from types import ModuleType
+
+from ethogram.errors import BadInput
+from ethogram.sim.registry import RegistryClash, registering_from
+
+__all__ = ["GROUP", "PluginError", "load_plugins", "loaded"]
+
+#: The entry-point group plugins declare themselves in.
+GROUP = "ethogram.plugins"
+
+_done: dict[str, str] = {}  # what was loaded, by key, with its source
+_entry_points_loaded = False
+
+
+class PluginError(BadInput):
+    """A plugin that cannot be loaded or whose entries clash (exit code 2)."""
+
+
+def loaded() -> dict[str, str]:
+    """The plugins loaded so far: module or entry point, and the source its entries carry."""
+    return dict(_done)
+
+
+def _load(key: str, source: str, target: str) -> None:
+    module, _, attr = target.partition(":")
+    with registering_from(source):
+        try:
+            obj: object = importlib.import_module(module)
+            if attr:
+                for part in attr.split("."):
+                    obj = getattr(obj, part)
+                if not isinstance(obj, ModuleType) and callable(obj):
+                    obj()
+        except RegistryClash as e:
+            raise PluginError(str(e)) from None
+        except ModuleNotFoundError as e:
+            raise PluginError(f"{source}: cannot import {e.name!r} ({e})") from None
+        except Exception as e:  # the plugin's own failure
+            raise PluginError(f"{source}: failed to load: {type(e).__name__}: {e}") from None
+    _done[key] = source
+
+
+def load_plugins(modules: Iterable[str] = (), *, entry_points: bool = True) -> list[str]:
+    """Load the installed plugins (once) and the ``modules`` given; returns what was loaded
+    now. Loading the same plugin again does nothing."""
+    global _entry_points_loaded
+    now = []
+    if entry_points and not _entry_points_loaded:
+        _entry_points_loaded = True
+        for ep in sorted(importlib.metadata.entry_points(group=GROUP), key=lambda e: e.name):
+            key = f"entry point {ep.name}"
+            if key in _done:
+                continue
+            dist = f", from {ep.dist.name} {ep.dist.version}" if ep.dist is not None else ""
+            _load(key, f"plugin '{ep.name}' ({ep.value}{dist})", ep.value)
+            now.append(ep.name)
+    for m in modules:
+        key = f"module {m}"
+        if key in _done:
+            continue
+        if not m or m.startswith(".") or any(not p.isidentifier() for p in m.split(".")):
+            raise PluginError(f"--plugin {m}: expected a module name such as my_schemas")
+        _load(key, f"--plugin {m}", m)
+        now.append(m)
+    return now

@@ -1,0 +1,180 @@
+"""Plugins: an installed package adds a motor schema, a trigger and an assemblage through the
+``ethogram.plugins`` entry point; ``--plugin MODULE`` loads one explicitly; clashes and broken
+plugins are errors naming them; a mission file alone never imports code."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).parent / "plugins"
+
+ORBIT = """\
+mission: orbit
+ticks: 200
+world: {size: [60, 60]}
+agents:
+  rover: {start: [30, 20], max_speed: 1.0, fsa: loop}
+triggers:
+  LATE: {use: AfterTicks, ticks: 120}
+assemblages:
+  ORBIT: {use: Circle, centre: [30, 30], radius: 10}
+fsa:
+  loop:
+    start: RUN
+    states:
+      RUN: {run: ORBIT, go: [{if: LATE, to: HALT}]}
+      HALT: {final: true}
+"""
+
+
+def _can_build_here() -> bool:
+    """A setuptools that can build wheels by itself (69 and newer) is installed."""
+    if importlib.util.find_spec("setuptools") is None:
+        return False
+    from importlib.metadata import version
+
+    return int(version("setuptools").split(".")[0]) >= 69
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """tests/plugins/ethogram_demo installed with pip into a folder of its own."""
+    target = tmp_path_factory.mktemp("site")
+    cmd = [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", str(target)]
+    if _can_build_here():
+        cmd.append("--no-build-isolation")  # build with the setuptools we have: no download
+    r = subprocess.run([*cmd, str(HERE / "ethogram_demo")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (target / "ethogram_demo").is_dir()
+    return target
+
+
+def ethogram(
+    site: Path | None, *args: str, cwd: Path, extra: str = ""
+) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    paths = [str(p) for p in (site, extra) if p]
+    env["PYTHONPATH"] = os.pathsep.join(paths)
+    return subprocess.run(
+        [sys.executable, "-m", "ethogram", *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+@pytest.fixture
+def orbit(tmp_path: Path) -> Path:
+    p = tmp_path / "orbit.yaml"
+    p.write_text(ORBIT)
+    return p
+
+
+def test_an_installed_plugin_is_used_by_a_mission(site: Path, orbit: Path) -> None:
+    r = ethogram(site, "validate", str(orbit), cwd=orbit.parent)
+    assert r.returncode == 0, r.stderr
+    r = ethogram(site, "run", str(orbit), "--no-record", "--json", cwd=orbit.parent)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    rover = d["agents"]["rover"]
+    assert rover["transitions"] == [{"tick": 120, "from": "RUN", "to": "HALT", "trigger": "LATE"}]
+    # it circled: about 12 m at 1 m/s, ending near the 10 m circle around (30, 30)
+    x, y = rover["position"]
+    assert rover["distance"] == pytest.approx(12.0, abs=0.2)
+    assert 8.0 < ((x - 30) ** 2 + (y - 30) ** 2) ** 0.5 < 11.0
+
+
+def test_plugin_entries_get_the_built_ins_checks_and_docs(site: Path, orbit: Path) -> None:
+    r = ethogram(site, "validate", str(orbit), "--set", "triggers.LATE.tiks=3", cwd=orbit.parent)
+    assert r.returncode == 2
+    assert "triggers.LATE: unknown key 'tiks'; did you mean 'ticks'?" in r.stderr
+    r = ethogram(
+        site, "validate", str(orbit), "--set", "assemblages.ORBIT.radius=-1", cwd=orbit.parent
+    )
+    assert r.returncode == 2
+    assert "assemblages.ORBIT.radius: expected a number > 0.0, found -1" in r.stderr
+    r = ethogram(site, "reference", cwd=orbit.parent)
+    assert r.returncode == 0
+    assert (
+        "### `AfterTicks`\n\n*From plugin 'demo' (ethogram_demo, from ethogram-demo 0.1.0).*"
+        in (r.stdout)
+    )
+    assert "### `circle`" in r.stdout and "### `Circle`" in r.stdout
+    r = ethogram(site, "schema", cwd=orbit.parent)
+    assert "AfterTicksTrigger" in json.loads(r.stdout)["$defs"]
+
+
+def test_without_the_plugin_the_names_are_unknown(orbit: Path) -> None:
+    r = ethogram(None, "validate", str(orbit), cwd=orbit.parent)
+    assert r.returncode == 2
+    assert "triggers.LATE.use: unknown trigger 'AfterTicks'" in r.stderr
+    assert "assemblages.ORBIT.use: unknown assemblage 'Circle'" in r.stderr
+
+
+def test_a_mission_file_cannot_import_code(tmp_path: Path) -> None:
+    # a dotted module path where a library name goes is just an unknown name: nothing is imported
+    marker = tmp_path / "imported"
+    (tmp_path / "evil.py").write_text(f"open({str(marker)!r}, 'w').close()\n")
+    p = tmp_path / "m.yaml"
+    p.write_text(ORBIT.replace("use: AfterTicks", "use: evil.Trigger"))
+    r = ethogram(None, "validate", str(p), cwd=tmp_path, extra=str(tmp_path))
+    assert r.returncode == 2
+    assert "unknown trigger 'evil.Trigger'" in r.stderr
+    assert not marker.exists()
+
+
+def test_an_explicit_plugin_module(site: Path, orbit: Path) -> None:
+    text = ORBIT.replace("LATE: {use: AfterTicks, ticks: 120}", "LATE: {use: Always}")
+    orbit.write_text(text)
+    loose = str(HERE / "loose")
+    r = ethogram(
+        site,
+        "--plugin",
+        "ethogram_loose",
+        "run",
+        str(orbit),
+        "--no-record",
+        "--json",
+        cwd=orbit.parent,
+        extra=loose,
+    )
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["ticks"] == 1
+    # after the command works too
+    r = ethogram(
+        site, "validate", str(orbit), "--plugin", "ethogram_loose", cwd=orbit.parent, extra=loose
+    )
+    assert r.returncode == 0, r.stderr
+
+
+def test_a_clash_with_a_built_in_names_both(site: Path, orbit: Path) -> None:
+    r = ethogram(
+        site,
+        "--plugin",
+        "ethogram_clash",
+        "validate",
+        str(orbit),
+        cwd=orbit.parent,
+        extra=str(HERE / "loose"),
+    )
+    assert r.returncode == 2
+    assert r.stderr.strip() == (
+        "ethogram validate: error: trigger 'Near' from --plugin ethogram_clash clashes with "
+        "'Near' from ethogram"
+    )
+
+
+def test_a_missing_plugin_module(orbit: Path) -> None:
+    r = ethogram(None, "--plugin", "no_such_plugin", "validate", str(orbit), cwd=orbit.parent)
+    assert r.returncode == 2
+    assert "--plugin no_such_plugin: cannot import 'no_such_plugin'" in r.stderr
+    assert "Traceback" not in r.stderr
