@@ -305,6 +305,11 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="continue the experiment in --out DIR: run only the sessions not in its results.csv",
     )
+    ex.add_argument(
+        "--no-record",
+        action="store_true",
+        help="do not write experiment.rrd (the study's curves for the rerun viewer)",
+    )
     ex.add_argument("--json", action="store_true", help="print one JSON object instead")
     ex.set_defaults(func=cmd_experiment)
 
@@ -727,9 +732,15 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from ethogram.figures import plot_folder
 
     figures = plot_folder(out) if out is not None else []
+    recording = None
+    if out is not None and not args.no_record:
+        from ethogram.recording import record_study
+
+        recording = record_study(res, out / "experiment.rrd")
     if args.json:
         d = res.as_dict()
         d["figures"] = [str(f) for f in figures]
+        d["recording"] = str(recording) if recording is not None else None
         print(json.dumps(d))
     else:
         from rich.console import Console
@@ -742,6 +753,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             + ")"
         )
         print(f"outputs: {out}/ (results.csv, summary.csv, sessions/, figures/)")
+        if recording is not None:
+            print(f"recording: {recording}  (open it: ethogram view {recording})")
     for f in res.failures:
         cell = ", ".join(f"{a.key}={f[a.key]}" for a in exp.axes)
         print(

@@ -56,6 +56,7 @@ __all__ = [
     "open_stream",
     "record_run",
     "record_session",
+    "record_study",
     "screenshot",
     "view",
 ]
@@ -1113,3 +1114,70 @@ def record_session(
         if not serve:
             stream.close()
     return result, stream
+
+
+def record_study(res: Any, path: Path) -> Path:
+    """An experiment's study (Figs. 5 and 6) as a recording: per cell, on the ``cell``
+    timeline, the scenarios to convergence (all sessions, a session that never converged at its
+    length; and the converged ones only) and the successful intercepts (% of scenarios rewarded),
+    each with its mean and mean ± one standard deviation; the cells' values in the text log."""
+    import rerun.blueprint as rrb
+
+    rr = _rr()
+    series = rrb.Horizontal(
+        rrb.TimeSeriesView(origin="/study/convergence", name="scenarios to convergence"),
+        rrb.TimeSeriesView(origin="/study/intercepts", name="successful intercepts (%)"),
+    )
+    bp = rrb.Blueprint(
+        rrb.Vertical(series, rrb.TextLogView(origin="/log", name="cells"), row_shares=[3, 1]),
+        collapse_panels=True,
+    )
+    stream = open_stream(
+        _recording_id("experiment", res.mission, res.seed),
+        path,
+        blueprint_=bp,
+        name=f"experiment {res.mission} (seed {res.seed})",
+    )
+    rec = stream.rec
+    for group, label, color in (
+        ("convergence/all", "all sessions", 0x1F77B4),
+        ("convergence/converged", "converged sessions only", 0x9467BD),
+        ("intercepts", "successful intercepts", 0xFF7F0E),
+    ):
+        rec.log(
+            f"study/{group}/mean",
+            rr.SeriesLines(names=[label], widths=[2.5], colors=_u32(color << 8 | 0xFF)),
+            static=True,
+        )
+        for side in ("low", "high"):
+            rec.log(
+                f"study/{group}/{side}",
+                rr.SeriesLines(
+                    names=[f"{label} {'-' if side == 'low' else '+'} s.d."],
+                    colors=_u32(color << 8 | 0x70),
+                ),
+                static=True,
+            )
+    for c in res.summary:
+        rec.set_time("cell", sequence=c.cell)
+        values = ", ".join(f"{k}={v}" for k, v in c.values.items())
+        rec.log(
+            "log",
+            rr.TextLog(
+                f"cell {c.cell}: {values}: {c.converged}/{c.sessions} converged, "
+                f"{100 * c.success_mean:.1f} % intercepts"
+            ),
+        )
+        for group, mean, std, scale in (
+            ("convergence/all", c.censored_mean, c.censored_std, 1.0),
+            ("convergence/converged", c.converged_mean, c.converged_std, 1.0),
+            ("intercepts", c.success_mean, c.success_std, 100.0),
+        ):
+            if mean is None:
+                continue
+            m, s = scale * mean, scale * (std or 0.0)
+            rec.log(f"study/{group}/mean", rr.Scalars(m))
+            rec.log(f"study/{group}/low", rr.Scalars(m - s))
+            rec.log(f"study/{group}/high", rr.Scalars(m + s))
+    stream.close()
+    return path

@@ -367,3 +367,48 @@ def test_experiment_as_json(tmp_path: Path) -> None:
 def test_no_learn_block_is_bad_input() -> None:
     with pytest.raises(BadInput, match="no learn: block"):
         Experiment(ethogram.load("patrol"), parse_grid([f"{COVERAGE}=0"]))
+
+
+def test_the_study_recording_has_a_row_per_cell(tmp_path: Path) -> None:
+    from rerun.chunk import RrdReader
+
+    out = tmp_path / "e"
+    r = ethogram_cli(
+        "experiment",
+        "intercept",
+        "--grid",
+        f"{COVERAGE}=0,0.2,0.35",
+        "--trials",
+        "2",
+        "--scenarios",
+        "15",
+        "--out",
+        str(out),
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0, r.stderr
+    assert f"recording: {out}/experiment.rrd" in r.stdout
+    store = RrdReader(str(out / "experiment.rrd")).stream().collect()
+    cells: dict[str, list[int]] = {}
+    for ch in store.stream():
+        if not ch.is_static and ch.entity_path.startswith("/study/"):
+            cells.setdefault(ch.entity_path, []).extend(
+                ch.to_record_batch().column("cell").to_pylist()
+            )
+    assert sorted(cells["/study/intercepts/mean"]) == [0, 1, 2]
+    assert sorted(cells["/study/convergence/all/mean"]) == [0, 1, 2]
+    r = ethogram_cli(
+        "experiment",
+        "intercept",
+        "--grid",
+        f"{COVERAGE}=0",
+        "--trials",
+        "1",
+        "--scenarios",
+        "5",
+        "--out",
+        str(tmp_path / "n"),
+        "--no-record",
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0 and not (tmp_path / "n" / "experiment.rrd").exists()
