@@ -51,13 +51,7 @@ def _mission(
     overrides, stubs = tuple(overrides), tuple(stubs)
     _plugins()
     if isinstance(mission, Mission):
-        if stubs:
-            from ethogram.missions.loader import load_source
-            from ethogram.missions.source import load_text
-
-            src = load_text(mission.source.text, mission.source.file)
-            return load_source(src, mission.path, (*mission.overrides, *overrides), stubs)
-        return mission.replace(overrides) if overrides else mission
+        return mission.replace(overrides, stubs) if overrides or stubs else mission
     return _load(mission, overrides, stubs)
 
 

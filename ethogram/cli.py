@@ -16,6 +16,7 @@ from typing import Any
 
 from ethogram import __version__
 from ethogram.errors import BadInput
+from ethogram.executors import EXECUTORS
 
 __all__ = ["main"]
 
@@ -282,7 +283,7 @@ def _parser() -> argparse.ArgumentParser:
     _add_set(ex, "override a value for every cell (repeatable)")
     ex.add_argument(
         "--executor",
-        choices=["serial", "process", "ray"],
+        choices=EXECUTORS,
         default="process",
         help="where sessions run (default: process, a local process pool)",
     )
@@ -729,9 +730,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         )
         return 130
     progress.close()
-    from ethogram.figures import plot_folder
+    from ethogram.figures import experiment_figures
 
-    figures = plot_folder(out) if out is not None else []
+    figures = experiment_figures(exp, res, out) if out is not None else []
     recording = None
     if out is not None and not args.no_record:
         from ethogram.recording import record_study

@@ -630,15 +630,12 @@ class Experiment:
     # -- columns ----------------------------------------------------------------------------
     def states_actions(self) -> tuple[list[str], list[str]]:
         """The learner's state labels and actions (the columns of the policy and Q values)."""
+        from ethogram.learner.coordinator import state_labels
+
         learn = self.mission.model.learn
         assert learn is not None
-        k = len(learn.triggers)
-        bits = [format(b, f"0{k}b") for b in range(1 << k)]
-        if learn.state == "bits_and_action":
-            states = [f"{b}/{a}" for b in bits for a in learn.actions]
-        else:
-            states = bits
-        return states, list(learn.actions)
+        with_action = learn.state == "bits_and_action"
+        return state_labels(len(learn.triggers), learn.actions, with_action), list(learn.actions)
 
 
 def _row_from(d: dict[str, Any], values: dict[str, str]) -> SessionRow:

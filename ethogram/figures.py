@@ -24,7 +24,7 @@ from typing import Any
 
 from ethogram.errors import BadInput
 
-__all__ = ["plot_folder", "read_metrics", "session_figure", "study_figures"]
+__all__ = ["experiment_figures", "plot_folder", "read_metrics", "session_figure", "study_figures"]
 
 
 def _plt() -> Any:
@@ -202,13 +202,20 @@ def plot_folder(folder: Path) -> list[Path]:
 
 
 def _plot_experiment(folder: Path) -> list[Path]:
-    from ethogram.experiments import Experiment, summary_rows
+    from ethogram.experiments import Experiment
 
     exp = Experiment.resume(folder)
     failures = []
     if (folder / "failures.json").is_file():
         failures = json.loads((folder / "failures.json").read_text())
-    res = exp.result(exp.load_rows(), failures)
+    return experiment_figures(exp, exp.result(exp.load_rows(), failures), folder)
+
+
+def experiment_figures(exp: Any, res: Any, folder: Path) -> list[Path]:
+    """Draw an experiment's figures into ``folder/figures``: the study (Figs. 5 and 6) from
+    ``res``'s summary, and each cell's first session (Figs. 2 and 3) from ``sessions/``."""
+    from ethogram.experiments import summary_rows
+
     figs = folder / "figures"
     written = study_figures(summary_rows(res), [a.key for a in exp.axes], figs)
     # one session per cell, its first trial, as the paper's Figs. 2 and 3

@@ -107,11 +107,6 @@ class MissionEnv(gym.Env):  # type: ignore[type-arg]
         self.session.coordinator.external = True
 
     @property
-    def seed_(self) -> int:
-        """The session seed the episodes are drawn from."""
-        return self.session.seed
-
-    @property
     def action_names(self) -> list[str]:
         return list(self.session.coordinator.action_names)
 
@@ -129,7 +124,7 @@ class MissionEnv(gym.Env):  # type: ignore[type-arg]
     def _info(self, state: int, **more: Any) -> dict[str, Any]:
         c = self.session.coordinator
         info = {
-            "bits": format(self._bits(state), f"0{self._k}b"),
+            "bits": c.vector.label(self._bits(state)),
             "tick": self.session.runtime.world.tick,
             "action_mask": np.ones(len(c.actions), dtype=np.int8),
         }

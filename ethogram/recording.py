@@ -370,6 +370,8 @@ class RunRecorder:
         self._spans: list[tuple[int, int, int | None]] = []
         self._last_tick = -1
         self._pending = 0
+        #: Time columns built during a flush, by their ticks (agents share theirs).
+        self._indexes: dict[bytes, list[Any]] = {}
         for c in runtime.controllers:
             _keep(c.behaviour)
         #: Per agent, the named triggers its behaviour can evaluate (the others never change).
@@ -726,7 +728,7 @@ class RunRecorder:
     def flush(self) -> None:
         """Send everything buffered, in columns."""
         rr, rec = self.rr, self.rec
-        self._indexes: dict[bytes, list[Any]] = {}
+        self._indexes = {}
         for name, ms, b in zip(self.names, self.speeds, self.buffers, strict=True):
             base = f"world/map/agents/{name}"
             if b.pos:

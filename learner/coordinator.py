@@ -32,7 +32,7 @@ from ethogram.missions.fsa import Behaviour, Transition
 from ethogram.sim.percept import Percept
 from ethogram.triggers import TriggerVector
 
-__all__ = ["Decision", "QCoordinator", "ScenarioStats"]
+__all__ = ["Decision", "QCoordinator", "ScenarioStats", "state_labels"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,10 +104,7 @@ class QCoordinator:
 
     def label(self, state: int) -> str:
         """A state as the paper writes it: the bits (``"10"``), with the action if part of it."""
-        if self.with_action:
-            bits, a = divmod(state, len(self.actions))
-            return f"{self.vector.label(bits)}/{self.action_names[a]}"
-        return self.vector.label(state)
+        return state_labels(len(self.vector.triggers), self.action_names, self.with_action)[state]
 
     # -- a scenario ---------------------------------------------------------------------------
     def begin(self, rng: random.Random | None, learning: bool = True) -> None:
@@ -221,3 +218,10 @@ class QCoordinator:
         inner = getattr(b, "state_path", None)
         name = self.action_names[self.current]
         return f"{name}/{inner.split('/')[-1]}" if inner and inner != name else name
+
+
+def state_labels(n_triggers: int, actions: Sequence[str], with_action: bool) -> list[str]:
+    """Every state's label, in state order, as :meth:`QCoordinator.label` writes it, from the
+    learn block alone (no coordinator needed)."""
+    bits = [format(b, f"0{n_triggers}b") for b in range(1 << n_triggers)]
+    return [f"{b}/{a}" for b in bits for a in actions] if with_action else bits

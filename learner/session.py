@@ -175,6 +175,26 @@ def convergence(rows: list[ScenarioRow], total: int | None = None) -> int | None
     return last
 
 
+def learner_for(learn: Any, n_states: int, n_actions: int, seed: int) -> QLearner:
+    """The Q-learner a ``learn:`` block describes, its table drawn from ``seed``'s ``q-init``
+    stream: what a session of that seed starts from (and what an agent trained through
+    :mod:`ethogram.gym` uses to learn what ``ethogram learn`` learns)."""
+    q = QTable.uniform(n_states, n_actions, rng.stream(seed, "q-init"), *learn.q_init)
+    return QLearner(
+        q=q,
+        gamma=learn.gamma,
+        alpha=learn.alpha,
+        alpha_decay=learn.alpha_decay,
+        epsilon=learn.epsilon,
+        epsilon_decay=learn.epsilon_decay,
+        alpha_per_update=learn.alpha_decay_on == "update",
+        epsilon_per_update=learn.epsilon_decay_on == "update",
+        per_tick=learn.discount == "per_tick",
+        absorbing=learn.terminal == "absorbing",
+        truncation_bootstrap=learn.truncation == "bootstrap",
+    )
+
+
 class Session:
     """A learning session over ``mission``'s ``learn`` block (see the module docstring)."""
 
@@ -234,20 +254,7 @@ class Session:
             terms.append(RewardTerm(act, guard, float(item.value), item.end, label))
         with_action = learn.state == "bits_and_action"
         n_states = vector.size * (len(actions) if with_action else 1)
-        q = QTable.uniform(n_states, len(actions), rng.stream(self.seed, "q-init"), *learn.q_init)
-        learner = QLearner(
-            q=q,
-            gamma=learn.gamma,
-            alpha=learn.alpha,
-            alpha_decay=learn.alpha_decay,
-            epsilon=learn.epsilon,
-            epsilon_decay=learn.epsilon_decay,
-            alpha_per_update=learn.alpha_decay_on == "update",
-            epsilon_per_update=learn.epsilon_decay_on == "update",
-            per_tick=learn.discount == "per_tick",
-            absorbing=learn.terminal == "absorbing",
-            truncation_bootstrap=learn.truncation == "bootstrap",
-        )
+        learner = learner_for(learn, n_states, len(actions), self.seed)
         coord = QCoordinator(
             vector,
             actions,

@@ -43,10 +43,11 @@ class Mission:
     def name(self) -> str:
         return str(self.model.mission)
 
-    def replace(self, overrides: Iterable[str]) -> Mission:
-        """This mission with more overrides applied (re-read from its text, re-validated)."""
+    def replace(self, overrides: Iterable[str], stubs: Iterable[str] = ()) -> Mission:
+        """This mission with more overrides (and stubs) applied (re-read from its text,
+        re-validated)."""
         src = load_text(self.source.text, self.source.file)
-        return load_source(src, self.path, (*self.overrides, *overrides))
+        return load_source(src, self.path, (*self.overrides, *overrides), stubs)
 
 
 def bundled() -> list[str]:

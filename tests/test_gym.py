@@ -10,8 +10,7 @@ import pytest
 
 import ethogram
 from ethogram.errors import BadInput
-from ethogram.learner.qlearning import QLearner
-from ethogram.learner.qtable import QTable
+from ethogram.learner.session import learner_for
 from ethogram.sim import rng
 
 gymnasium = pytest.importorskip("gymnasium")
@@ -111,21 +110,7 @@ def test_the_projects_q_learner_through_the_env_learns_what_ethogram_learn_learn
     m = ethogram.load("intercept", [f"world.obstacles.field.coverage={coverage}"])
     ref = ethogram.learn(m, seed=seed, scenarios=scenarios)
     env = gymnasium.make("ethogram/Mission-v0", mission=m, seed=seed).unwrapped
-    lb = m.model.learn
-    L = QLearner(
-        q=QTable.uniform(
-            env.observation_space.n, env.action_space.n, rng.stream(seed, "q-init"), *lb.q_init
-        ),
-        gamma=lb.gamma,
-        alpha=lb.alpha,
-        alpha_decay=lb.alpha_decay,
-        epsilon=lb.epsilon,
-        epsilon_decay=lb.epsilon_decay,
-        alpha_per_update=lb.alpha_decay_on == "update",
-        epsilon_per_update=lb.epsilon_decay_on == "update",
-        absorbing=lb.terminal == "absorbing",
-        truncation_bootstrap=lb.truncation == "bootstrap",
-    )
+    L = learner_for(m.model.learn, env.observation_space.n, env.action_space.n, seed)
     for k in range(scenarios):
         s, info = env.reset(seed=seed if k == 0 else None)
         explore = rng.stream(seed, "explore", k)
