@@ -1,27 +1,34 @@
-"""The cost of recording a run to rerun: ticks per second with and without, in one run.
+"""The cost of recording a run to rerun: time per tick with and without, in one run.
 
-Each round runs whole intercept scenarios (10 % obstacles) until at least ``--ticks`` ticks, once
-unrecorded and once with a full per-tick recording to an .rrd file (agents, labels, commands,
-each schema's vector, aim points, trails, state and trigger timelines, the log), interleaved;
-medians are quoted. The recorded time includes sending the columns and flushing the file;
-opening the stream and the static geometry (once per recording) are reported apart.
+Each round runs whole intercept scenarios (10 % obstacles) until at least ``--ticks`` ticks,
+unrecorded and with a full per-tick recording to an .rrd file (agents, labels, commands, each
+schema's vector, aim points, trails, state and trigger timelines, the log), written by the
+writer process (the default) and, with ``--in-process``, by this process; interleaved, medians
+quoted. The recorded time runs from the first tick until the file is complete (the columns sent,
+the writer done); starting the writer and the static geometry (once per recording) are reported
+apart. CPU counts this process and the writer's CPU while writing.
 
-    python benchmarks/recording.py
+    python benchmarks/recording.py [--in-process]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 import ethogram
 from ethogram.missions.runtime import Runtime
 from ethogram.recording import RunRecorder, blueprint, open_stream
+
+#: (this process's core, the writer's cores) when pinned (see --pin)
+PINNED: tuple[set[int], set[int]] | None = None
 
 
 def unrecorded(rt: Runtime, min_ticks: int) -> tuple[float, float, int]:
@@ -34,15 +41,25 @@ def unrecorded(rt: Runtime, min_ticks: int) -> tuple[float, float, int]:
     return time.perf_counter() - t, time.process_time() - c, ticks
 
 
-def recorded(rt: Runtime, min_ticks: int, path: Path) -> tuple[float, float, int, float, int]:
-    """As :func:`unrecorded`, recorded to ``path`` (CPU time counts rerun's threads too); then
-    the stream set-up time and the file's size."""
+def recorded(
+    rt: Runtime, min_ticks: int, path: Path, process: bool
+) -> tuple[float, float, int, float, int]:
+    """As :func:`unrecorded`, recorded to ``path`` (CPU time counts rerun's threads and the
+    writer process too); then the set-up time and the file's size."""
     t0 = time.perf_counter()
-    stream = open_stream(
-        "bench", path, blueprint_=blueprint(rt.spec.size, list(rt.mission.model.fsa))
+    sink = open_stream(
+        "bench",
+        path,
+        blueprint_=partial(blueprint, rt.spec.size, list(rt.mission.model.fsa)),
+        process=process,
     )
-    rec = RunRecorder(stream.rec, rt)
+    rec = RunRecorder(sink, rt)
     rec.static()
+    sink.flush()
+    sink.wait_ready()
+    writer = getattr(getattr(sink, "_proc", None), "pid", None)
+    if PINNED and writer is not None:  # the writer on the other cores (it inherited our pin)
+        os.sched_setaffinity(writer, PINNED[1])
     setup = time.perf_counter() - t0
     ticks, k, offset = 0, 0, 0
     t, c = time.perf_counter(), time.process_time()
@@ -54,8 +71,9 @@ def recorded(rt: Runtime, min_ticks: int, path: Path) -> tuple[float, float, int
         offset += r.ticks + 1
         k += 1
     rec.flush()
-    stream.close()  # waits for the file to be written
-    return time.perf_counter() - t, time.process_time() - c, ticks, setup, path.stat().st_size
+    sink.close()  # waits for the file to be written
+    cpu = time.process_time() - c + (getattr(sink, "writer_cpu", None) or 0.0)
+    return time.perf_counter() - t, cpu, ticks, setup, path.stat().st_size
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -63,51 +81,85 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--coverage", type=float, default=0.10)
     ap.add_argument("--ticks", type=int, default=5000)
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--in-process", action="store_true", help="also record in this process")
+    ap.add_argument(
+        "--pin",
+        type=int,
+        default=-1,
+        metavar="CPU",
+        help="run on this core and the writer on the others (default: the last core; -2: "
+        "no pinning); cores of a virtual machine can differ in speed by 1.5 times",
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    global PINNED
+    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    if args.pin != -2 and len(cores) >= 2:
+        mine = {cores[args.pin]}
+        PINNED = (mine, set(cores) - mine)
+        os.sched_setaffinity(0, mine)
     m = ethogram.load("intercept", [f"world.obstacles.field.coverage={args.coverage}"])
     rt = Runtime(m, 1)
-    # per round: microseconds per tick, wall and CPU, unrecorded and recorded
-    wall_p, wall_r, cpu_p, cpu_r, setups, sizes = [], [], [], [], [], []
+    modes = {"writer process": True} | ({"in process": False} if args.in_process else {})
+    # per round, microseconds per tick: wall and CPU, unrecorded and per recording mode
+    wall_p: list[float] = []
+    cpu_p: list[float] = []
+    wall_r: dict[str, list[float]] = {k: [] for k in modes}
+    cpu_r: dict[str, list[float]] = {k: [] for k in modes}
+    setups: dict[str, list[float]] = {k: [] for k in modes}
+    sizes: list[float] = []
     with tempfile.TemporaryDirectory() as d:
         unrecorded(rt, 500)
-        recorded(rt, 500, Path(d) / "warm.rrd")
+        for process in modes.values():
+            recorded(rt, 500, Path(d) / "warm.rrd", process)
         for i in range(args.rounds):
             w, c, n = unrecorded(rt, args.ticks)
             wall_p.append(1e6 * w / n)
             cpu_p.append(1e6 * c / n)
-            w, c, n, setup, size = recorded(rt, args.ticks, Path(d) / f"r{i}.rrd")
-            wall_r.append(1e6 * w / n)
-            cpu_r.append(1e6 * c / n)
-            setups.append(setup)
-            sizes.append(size / n)
+            for mode, process in modes.items():
+                w, c, n, setup, size = recorded(rt, args.ticks, Path(d) / f"r{i}.rrd", process)
+                wall_r[mode].append(1e6 * w / n)
+                cpu_r[mode].append(1e6 * c / n)
+                setups[mode].append(setup)
+                sizes.append(size / n)
 
     def ratio(rec: list[float], plain: list[float]) -> float:
         return round(statistics.median(r / p for r, p in zip(rec, plain, strict=True)), 2)
 
     med = statistics.median
-    out = {
+    out: dict = {
         "unrecorded_us_per_tick": round(med(wall_p), 2),
-        "recorded_us_per_tick": round(med(wall_r), 2),
-        "ratio": ratio(wall_r, wall_p),  # the median of the rounds' ratios
         "unrecorded_cpu_us_per_tick": round(med(cpu_p), 2),
-        "recorded_cpu_us_per_tick": round(med(cpu_r), 2),
-        "cpu_ratio": ratio(cpu_r, cpu_p),
-        "stream_setup_s": round(med(setups), 3),
         "bytes_per_tick": round(med(sizes)),
         "rounds": args.rounds,
     }
+    for mode in modes:
+        key = mode.replace(" ", "_")
+        out[key] = {
+            "recorded_us_per_tick": round(med(wall_r[mode]), 2),
+            "ratio": ratio(wall_r[mode], wall_p),  # the median of the rounds' ratios
+            "recorded_cpu_us_per_tick": round(med(cpu_r[mode]), 2),
+            "cpu_ratio": ratio(cpu_r[mode], cpu_p),
+            "setup_s": round(med(setups[mode]), 3),
+        }
     if args.json:
         print(json.dumps(out))
-    else:
-        o = out
-        print(f"intercept at {args.coverage:.0%}: {args.rounds} rounds of {args.ticks} ticks")
-        print("              unrecorded  recorded  ratio (medians, us per tick)")
-        for k, name in (("", "wall"), ("cpu_", "CPU")):
-            a, b, r = o[f"unrecorded_{k}us_per_tick"], o[f"recorded_{k}us_per_tick"], o[f"{k}ratio"]
-            print(f"  {name:<10}  {a:>10.1f}  {b:>8.1f}  {r:>5.2f} x")
-        print(f"  file        {o['bytes_per_tick']} bytes/tick")
-        print(f"  stream and static geometry: {o['stream_setup_s']} s once per recording")
+        return 0
+    pin = f", on core {sorted(PINNED[0])[0]} (writer: the others)" if PINNED else ""
+    print(f"intercept at {args.coverage:.0%}: {args.rounds} rounds of {args.ticks} ticks{pin}")
+    print("(medians; us per tick; ratio: recorded / unrecorded, the median of the rounds')")
+    print(f"  {'':<16} {'wall':>8} {'ratio':>7} {'CPU':>8} {'ratio':>7}  set-up")
+    print(
+        f"  {'unrecorded':<16} {out['unrecorded_us_per_tick']:>8.1f} {'':>7} "
+        f"{out['unrecorded_cpu_us_per_tick']:>8.1f}"
+    )
+    for mode in modes:
+        o = out[mode.replace(" ", "_")]
+        print(
+            f"  {mode:<16} {o['recorded_us_per_tick']:>8.1f} {o['ratio']:>6.2f}x "
+            f"{o['recorded_cpu_us_per_tick']:>8.1f} {o['cpu_ratio']:>6.2f}x  {o['setup_s']} s"
+        )
+    print(f"  file: {out['bytes_per_tick']} bytes per tick")
     return 0
 
 

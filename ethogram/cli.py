@@ -398,11 +398,11 @@ def _record_path(args: argparse.Namespace, default: Path) -> Path | None:
     return Path(args.record) if args.record else default
 
 
-def _serve_until_interrupted(stream: Any) -> None:
+def _serve_until_interrupted(sink: Any) -> None:
     import time
 
     print(
-        f"serving the web viewer at {stream.web_url}\n  (native viewer: rerun {stream.url}); "
+        f"serving the web viewer at {sink.web_url}\n  (native viewer: rerun {sink.url}); "
         "press Ctrl-C to stop",
         file=sys.stderr,
         flush=True,
@@ -413,8 +413,7 @@ def _serve_until_interrupted(stream: Any) -> None:
     except KeyboardInterrupt:
         pass
     finally:
-        stream.rec.flush()
-        stream.rec.disconnect()
+        sink.close()
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -831,7 +830,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from ethogram.recording import screenshot, view
+    from ethogram.streams import screenshot, view
 
     if args.screenshot is not None:
         png = screenshot(Path(args.recording), Path(args.screenshot))

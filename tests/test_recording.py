@@ -319,9 +319,11 @@ def test_ctrl_c_leaves_a_readable_recording(tmp_path: Path) -> None:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=True,
     )
     time.sleep(4)
-    p.send_signal(signal.SIGINT)
+    # as a terminal does: to the whole process group, the recording's writer process too
+    os.killpg(p.pid, signal.SIGINT)
     p.communicate(timeout=60)
     assert p.returncode == 130
     path = tmp_path / "o" / "learning.rrd"

@@ -1,0 +1,533 @@
+"""Where recordings go: rerun streams, written by a writer process; the rerun viewer.
+
+This is the only module that imports rerun's logging SDK. The recorders
+(:mod:`ethogram.recording`) describe what to log as plain data, *commands* made of an entity path,
+an archetype's name (``"Points2D"``, ``"Arrows2D.from_fields"``) and its fields (numbers, strings,
+numpy arrays), and hand them to a :class:`Sink`:
+
+- :meth:`Sink.log` logs one archetype (static, or at the sink's current times);
+- :meth:`Sink.send_columns` sends many rows at once: an :data:`Index` (per timeline, the time of
+  each row) and the archetype's fields as columns, optionally partitioned into rows of several
+  instances (``partition``: the number of instances of each row).
+
+:func:`open_sink` starts a **writer process** that owns the ``RecordingStream`` (its file, a
+spawned viewer, a served gRPC endpoint and web viewer) and receives the commands through a pipe,
+a batch per :meth:`Sink.flush`. Building rerun's Arrow columns, encoding and writing then run on
+another core, and the simulation's process never imports rerun (0.3 to 0.5 s saved on a short
+run). ``process=False`` keeps the stream in this process and applies each command at once; both
+write the same recording.
+
+Failure and interruption: the writer ignores Ctrl-C (a terminal sends it to both processes); the
+owner flushes what it has and :meth:`Sink.close` waits for the file to be complete. If the owner
+dies, the end of the pipe tells the writer to finish the file with what it received. A writer that
+fails (a file it cannot create, a port that is taken) reports why, and the owner raises
+:class:`RecordingError` at its next call.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import shutil
+import signal
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ethogram.errors import BadInput
+
+__all__ = [
+    "APP_ID",
+    "Index",
+    "RecordingError",
+    "Sink",
+    "Strips",
+    "Target",
+    "display_available",
+    "open_sink",
+    "screenshot",
+    "view",
+]
+
+APP_ID = "ethogram"
+
+#: Per timeline of a :meth:`Sink.send_columns` call: ``(name, kind, times)``, ``kind`` one of
+#: ``sequence`` (integers), ``duration`` (seconds) or ``timestamp``; one time per row.
+Index = Sequence[tuple[str, str, np.ndarray]]
+
+
+class RecordingError(BadInput):
+    """A recording that cannot be made or shown (no display, no viewer binary, a bad path)."""
+
+
+@dataclass(frozen=True)
+class Strips:
+    """A column of line strips, one per row: row ``k`` is
+    ``points[offsets[k]:offsets[k + 1]]`` (float32 x, y). Rerun converts a list of strips one by
+    one, in Python; this goes in as one Arrow array."""
+
+    points: np.ndarray  # (n, 2) float32
+    offsets: np.ndarray  # (rows + 1,) int32
+
+
+@dataclass(frozen=True)
+class Target:
+    """Where a recording goes: a file (``path``), a spawned native viewer (``view``), a served web
+    viewer and gRPC endpoint on localhost (``serve``); its ``recording_id``, a display ``name``
+    and the ``blueprint`` it opens with (a picklable callable that builds it, called where the
+    stream lives)."""
+
+    recording_id: str
+    path: Path | None = None
+    view: bool = False
+    serve: bool = False
+    name: str | None = None
+    blueprint: Callable[[], Any] | None = None
+    grpc_port: int = 9876
+    web_port: int = 9090
+
+
+# -- the commands, applied to a rerun stream -------------------------------------------------------
+def _archetype(rr: Any, name: str, fields: dict[str, Any]) -> Any:
+    cls, _, ctor = name.partition(".")
+    kind = getattr(rr, cls)
+    return (getattr(kind, ctor) if ctor else kind)(**fields)
+
+
+def _column(rr: Any, value: Any) -> Any:
+    if not isinstance(value, Strips):
+        return value
+    import pyarrow as pa
+
+    dtype = rr.components.LineStrip2DBatch._ARROW_DATATYPE
+    flat = pa.array(np.ascontiguousarray(value.points, dtype=np.float32).ravel())
+    inner = pa.FixedSizeListArray.from_arrays(flat, type=dtype.value_type)
+    return pa.ListArray.from_arrays(pa.array(value.offsets, type=pa.int32()), inner, type=dtype)
+
+
+def _apply(rr: Any, rec: Any, cmd: tuple) -> None:
+    """Carry out one command on the ``RecordingStream`` ``rec``."""
+    op = cmd[0]
+    if op == "columns":
+        _, path, index, archetype, fields, partition = cmd
+        cls = getattr(rr, archetype)
+        columns = cls.columns(**{k: _column(rr, v) for k, v in fields.items()})
+        if partition is not None:
+            columns = columns.partition(partition)
+        rec.send_columns(
+            path,
+            indexes=[rr.TimeColumn(name, **{kind: t}) for name, kind, t in index],
+            columns=columns,
+        )
+    elif op == "log":
+        _, path, archetype, fields, static = cmd
+        rec.log(path, _archetype(rr, archetype, fields), static=static)
+    elif op == "time":
+        _, timeline, kind, value = cmd
+        rec.set_time(timeline, **{kind: value})
+    else:
+        raise ValueError(f"unknown recording command {op!r}")
+
+
+def _open(target: Target) -> tuple[Any, str | None, str | None]:
+    """The ``RecordingStream`` for ``target``, with its sinks; the gRPC and web URLs if served."""
+    import urllib.parse
+
+    import rerun as rr
+
+    rec = rr.RecordingStream(APP_ID, recording_id=target.recording_id)
+    rec.set_log_time_enabled(False)  # no wall-clock timeline: files do not depend on the machine
+    sinks: list[Any] = []
+    if target.path is not None:
+        sinks.append(rr.FileSink(str(target.path)))
+    url = web = None
+    if target.serve:
+        try:
+            server = rr.GrpcServerSink("127.0.0.1", target.grpc_port)
+        except Exception as e:  # the port is taken, most often
+            raise RecordingError(f"cannot serve on port {target.grpc_port}: {e}") from None
+        sinks.append(server)
+        url = server.uri
+    if target.view:
+        rec.spawn(port=target.grpc_port + 1, connect=False)
+        sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{target.grpc_port + 1}/proxy"))
+    bp = target.blueprint() if target.blueprint is not None else None
+    rec.set_sinks(*sinks, default_blueprint=bp)
+    if target.serve:
+        rr.serve_web_viewer(web_port=target.web_port, open_browser=False, connect_to=url)
+        web = f"http://127.0.0.1:{target.web_port}/?url={urllib.parse.quote(str(url), safe='')}"
+    if target.name:
+        rec.send_recording_name(target.name)
+    return rec, url, web
+
+
+def _finish(rec: Any) -> None:
+    """Write what is buffered and let go of the sinks (a file is complete, a server stops)."""
+    rec.flush()
+    rec.disconnect()
+
+
+@contextmanager
+def _uninterrupted() -> Iterator[None]:
+    """Hold a Ctrl-C back until the block is done (a batch half sent would be lost), then
+    deliver it. Only the main thread receives signals; elsewhere this does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[Any] = []
+    old = signal.signal(signal.SIGINT, lambda *a: caught.append(a))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+        if caught:
+            if callable(old):
+                old(*caught[0])
+            else:
+                raise KeyboardInterrupt
+
+
+def _write(conn: Any, target: Target, owners_end: Any) -> None:
+    """The writer process: open the stream, report, apply batches of commands until told to
+    stop (``None``) or the pipe ends, then finish the file."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the owner decides when the recording ends
+    owners_end.close()  # a forked writer holds it too: the pipe would never end if it kept it
+
+    def tell(*message: Any) -> None:
+        """Report to the owner, who may be gone (then what arrived is still written)."""
+        try:
+            conn.send(message)
+        except OSError:
+            if message[0] == "error":
+                print(f"ethogram: the recording failed: {message[1]}", file=sys.stderr)
+
+    try:
+        import rerun as rr
+
+        rec, url, web = _open(target)
+    except BaseException as e:  # reported to the owner, who raises
+        tell("error", _describe(e))
+        return
+    tell("ready", url, web)
+    start = time.process_time()
+    try:
+        while True:
+            try:
+                batch = conn.recv()
+            except (EOFError, OSError):  # the owner is gone: keep what arrived
+                break
+            if batch is None:
+                break
+            for cmd in batch:
+                _apply(rr, rec, cmd)
+    except BaseException as e:  # a command rerun refused: report it
+        _finish(rec)
+        tell("error", _describe(e))
+        return
+    _finish(rec)
+    tell("done", time.process_time() - start)
+
+
+def _describe(e: BaseException) -> str:
+    if isinstance(e, RecordingError):
+        return str(e)
+    last = traceback.extract_tb(e.__traceback__)[-1:] if e.__traceback__ else []
+    where = f" (at {last[0].filename}:{last[0].lineno})" if last else ""
+    return f"{type(e).__name__}: {e}{where}"
+
+
+# -- sinks -----------------------------------------------------------------------------------------
+class Sink:
+    """Takes a recording's commands (see the module's docstring) to its stream."""
+
+    def __init__(self, target: Target) -> None:
+        self.target = target
+        #: The served gRPC endpoint and web viewer, when serving.
+        self.url: str | None = None
+        self.web_url: str | None = None
+        self._pending: list[tuple] = []
+
+    @property
+    def path(self) -> Path | None:
+        return self.target.path
+
+    def log(self, path: str, archetype: str, *, static: bool = False, **fields: Any) -> None:
+        """Log one ``archetype`` (a name in ``rerun``, with an optional constructor:
+        ``"Points2D.from_fields"``) built from ``fields`` at ``path``."""
+        self._command(("log", path, archetype, fields, static))
+
+    def send_columns(
+        self,
+        path: str,
+        index: Index,
+        archetype: str,
+        *,
+        partition: np.ndarray | Sequence[int] | None = None,
+        **fields: Any,
+    ) -> None:
+        """Send rows of ``archetype`` at ``path``: ``index`` gives each row's times, ``fields``
+        the columns (one value per instance), ``partition`` the instances per row (one each
+        without it). A :class:`Strips` field goes in as line strips."""
+        self._command(("columns", path, list(index), archetype, fields, partition))
+
+    def set_time(self, timeline: str, **time: Any) -> None:
+        """The time of the following :meth:`log` calls on ``timeline`` (``sequence=``...)."""
+        ((kind, value),) = time.items()
+        self._command(("time", timeline, kind, value))
+
+    def _command(self, cmd: tuple) -> None:
+        self._pending.append(cmd)
+
+    def wait_ready(self) -> None:
+        """Wait for the stream to be open (a writer process starts in the background)."""
+
+    def flush(self) -> None:
+        """Hand over the commands so far (in a writer process, they are written from now on)."""
+
+    def close(self) -> None:
+        """Write everything; the recording is complete (and stops being served)."""
+
+
+class LocalSink(Sink):
+    """A stream in this process: each command is applied at once."""
+
+    def __init__(self, target: Target) -> None:
+        super().__init__(target)
+        import rerun as rr
+
+        self._rr = rr
+        try:
+            self._rec, self.url, self.web_url = _open(target)
+        except RecordingError:
+            raise
+        except Exception as e:
+            raise RecordingError(f"cannot record: {_describe(e)}") from None
+        self._open = True
+
+    def _command(self, cmd: tuple) -> None:
+        _apply(self._rr, self._rec, cmd)
+
+    def flush(self) -> None:
+        self._rec.flush()
+
+    def close(self) -> None:
+        if self._open:
+            self._open = False
+            _finish(self._rec)
+
+
+class ProcessSink(Sink):
+    """A stream in a writer process, fed batches of commands through a pipe."""
+
+    def __init__(self, target: Target, *, wait: bool) -> None:
+        import multiprocessing
+
+        super().__init__(target)
+        ctx = multiprocessing.get_context("fork")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(
+            target=_write, args=(child, target, self._conn), name="ethogram-recorder", daemon=True
+        )
+        self._proc.start()
+        child.close()
+        self._ready = False
+        self._closed = False
+        #: CPU seconds the writer spent writing (after opening the stream), known once closed.
+        self.writer_cpu: float | None = None
+        # Before multiprocessing's own exit handler stops daemon processes: finish the file.
+        atexit.register(self.close)
+        if wait:
+            self.wait_ready()
+
+    def _reply(self) -> tuple:
+        try:
+            return self._conn.recv()
+        except (EOFError, OSError):
+            code = self._proc.exitcode
+            return ("error", f"the recording process ended unexpectedly (exit code {code})")
+
+    def wait_ready(self) -> None:
+        """Wait for the writer to have opened the stream (or raise why it could not)."""
+        if self._ready:
+            return
+        reply = self._reply()
+        if reply[0] == "error":
+            self._abandon()
+            raise RecordingError(f"cannot record: {reply[1]}")
+        _, self.url, self.web_url = reply
+        self._ready = True
+
+    def _failure(self) -> RecordingError:
+        """Why the writer stopped, if it said so."""
+        reply = self._reply() if self._conn.poll(5.0) else ("error", "no answer")
+        self._abandon()
+        return RecordingError(f"the recording failed: {reply[1] if len(reply) > 1 else reply}")
+
+    def flush(self) -> None:
+        if self._closed:
+            raise RecordingError("the recording is closed")
+        if not self._pending:
+            return
+        batch, self._pending = self._pending, []
+        if not self._ready and self._conn.poll():
+            self.wait_ready()  # an early failure is reported now, not at the end
+        try:
+            with _uninterrupted():
+                self._conn.send(batch)
+        except OSError:
+            raise self._failure() from None
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self.flush()
+        self.wait_ready()
+        try:
+            self._conn.send(None)
+        except OSError:
+            raise self._failure() from None
+        reply = self._reply()
+        if reply[0] == "error":
+            self._abandon()
+            raise RecordingError(f"the recording failed: {reply[1]}")
+        # The file is complete: the writer exits on its own, and multiprocessing reaps it (at
+        # the next process it starts, or at exit); waiting for its teardown costs ~7 ms.
+        self._abandon(wait=False)
+        self.writer_cpu = reply[1]
+
+    def _abandon(self, wait: bool = True) -> None:
+        self._closed = True
+        atexit.unregister(self.close)
+        self._conn.close()
+        if not wait:
+            return
+        self._proc.join(timeout=30)
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join()
+
+
+def display_available() -> bool:
+    """Whether a native viewer window could open here (an X11 or Wayland display)."""
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def open_sink(target: Target, *, process: bool = True) -> Sink:
+    """Start recording to ``target``: in a writer process (``process``, the default, where
+    :func:`can_fork`) or in this one. Checks what can be checked here first (a display for
+    ``view``, a writable folder); with ``view`` or ``serve`` it waits for the stream to be up (a
+    taken port fails here)."""
+    if target.path is None and not target.view and not target.serve:
+        raise RecordingError("a recording needs a file, --view or --serve")
+    if target.view:
+        if not display_available():
+            raise RecordingError(
+                "no display for a viewer window (DISPLAY and WAYLAND_DISPLAY are unset): use "
+                "--serve for the web viewer, or open the recording later where there is a "
+                "display with: ethogram view PATH"
+            )
+        _viewer()
+    if target.path is not None:
+        folder = target.path.parent
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise RecordingError(f"{target.path}: cannot create its folder: {e.strerror}") from None
+        if target.path.is_dir():
+            raise RecordingError(f"{target.path}: is a folder, not a recording file")
+        if not os.access(folder, os.W_OK):
+            raise RecordingError(f"{target.path}: the folder is not writable")
+    if process and can_fork():
+        return ProcessSink(target, wait=target.view or target.serve)
+    return LocalSink(target)
+
+
+def can_fork() -> bool:
+    """Whether a writer process can be forked from this one: the platform forks, this process
+    runs no other Python thread, and it has not imported rerun (the import starts four native
+    threads, and the writer would use rerun's state as they left it). A fork copies only the
+    calling thread, so a lock another thread held stays locked in the child; numpy's OpenBLAS
+    pool is the one native pool we meet, and it prepares for forks itself. A spawned writer would
+    have to import the main module again, which a script without an ``if __name__ ==
+    "__main__"`` guard cannot survive; so where forking is unsafe the stream stays here."""
+    return hasattr(os, "fork") and threading.active_count() == 1 and "rerun" not in sys.modules
+
+
+# -- the viewer ------------------------------------------------------------------------------------
+def _viewer() -> str:
+    """The rerun viewer executable: next to this Python (a virtual environment), or on PATH."""
+    local = Path(sys.executable).with_name("rerun")
+    if local.is_file():
+        return str(local)
+    exe = shutil.which("rerun")
+    if exe is None:
+        raise RecordingError("the rerun viewer is not installed (it comes with rerun-sdk)")
+    return exe
+
+
+def view(path: Path, *, serve: bool = False) -> None:
+    """Open a recording in the rerun viewer (a window), or serve it to a browser."""
+    import subprocess
+
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such recording")
+    exe = _viewer()
+    if serve:
+        subprocess.run([exe, "--serve-web", str(path)], check=False)
+        return
+    if not display_available():
+        raise RecordingError(
+            f"no display for a viewer window (DISPLAY and WAYLAND_DISPLAY are unset): serve it "
+            f"to a browser with: ethogram view {path} --serve"
+        )
+    subprocess.Popen([exe, str(path)], start_new_session=True)
+
+
+def screenshot(
+    path: Path, png: Path, *, size: tuple[int, int] = (1600, 900), timeout: float = 120.0
+) -> Path:
+    """Open a recording in the real viewer and save a screenshot of it (then quit).
+
+    Without a display it runs the viewer under ``xvfb-run`` (Debian packages xvfb, xauth and
+    Mesa's drivers); the mouse is moved to a corner first (with ``xdotool`` if present) so no
+    hover tooltip lands in the picture.
+    """
+    import shlex
+    import subprocess
+
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such recording")
+    exe = _viewer()
+    w, h = size
+    png.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [exe, str(path), "--window-size", f"{w}x{h}", "--screenshot-to", str(png)]
+    if display_available():
+        argv = cmd
+    else:
+        xvfb = shutil.which("xvfb-run")
+        if xvfb is None:
+            raise RecordingError(
+                "no display, and xvfb-run is not installed (Debian: apt-get "
+                "install xvfb xauth mesa-vulkan-drivers libgl1-mesa-dri)"
+            )
+        move = f"xdotool mousemove {w * 2} {h * 2} 2>/dev/null; " if shutil.which("xdotool") else ""
+        inner = move + " ".join(shlex.quote(c) for c in cmd)
+        argv = [xvfb, "-a", "-s", f"-screen 0 {w * 2}x{h * 2}x24", "sh", "-c", inner]
+    try:
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        raise RecordingError(
+            f"the viewer did not take the screenshot within {timeout:.0f} s"
+        ) from None
+    if done.returncode != 0 or not png.is_file():
+        tail = (done.stderr or done.stdout).strip().splitlines()[-3:]
+        raise RecordingError("the viewer failed to take the screenshot: " + " | ".join(tail))
+    return png
