@@ -2,13 +2,16 @@
 
 Each round runs whole intercept scenarios (10 % obstacles) until at least ``--ticks`` ticks,
 unrecorded and with a full per-tick recording to an .rrd file (agents, labels, commands, each
-schema's vector, aim points, trails, state and trigger timelines, the log), written by the
-writer process (the default) and, with ``--in-process``, by this process; interleaved, medians
-quoted. The recorded time runs from the first tick until the file is complete (the columns sent,
-the writer done); starting the writer and the static geometry (once per recording) are reported
-apart. CPU counts this process and the writer's CPU while writing.
+schema's vector, aim points, trails, state and trigger timelines, the log), interleaved; medians
+are quoted. The recording is written by the writer process (the default) or, with
+``--in-process``, by this process (rerun is imported here then, so a process measures one mode).
 
-    python benchmarks/recording.py [--in-process]
+The recorded time runs from the first tick until the file is complete; it is also split into
+the ticks (until the last batch is handed over) and the finish (until the file is complete: the
+writer applies the last batch). Starting the writer and the static geometry, once per recording,
+are reported apart. CPU counts this process and the writer's CPU while writing.
+
+    python benchmarks/recording.py [--ticks 20000] [--in-process]
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import statistics
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
@@ -41,11 +45,19 @@ def unrecorded(rt: Runtime, min_ticks: int) -> tuple[float, float, int]:
     return time.perf_counter() - t, time.process_time() - c, ticks
 
 
-def recorded(
-    rt: Runtime, min_ticks: int, path: Path, process: bool
-) -> tuple[float, float, int, float, int]:
-    """As :func:`unrecorded`, recorded to ``path`` (CPU time counts rerun's threads and the
-    writer process too); then the set-up time and the file's size."""
+@dataclass
+class Recorded:
+    wall: float  # s, first tick to a complete file
+    ticks_wall: float  # s, first tick to the last batch handed over
+    cpu: float  # s, this process and the writer
+    ticks: int
+    setup: float  # s, opening the stream (the writer up) and the static geometry
+    size: int  # bytes
+    sink: str
+
+
+def recorded(rt: Runtime, min_ticks: int, path: Path, process: bool) -> Recorded:
+    """As :func:`unrecorded`, recorded to ``path``."""
     t0 = time.perf_counter()
     sink = open_stream(
         "bench",
@@ -71,9 +83,11 @@ def recorded(
         offset += r.ticks + 1
         k += 1
     rec.flush()
+    handed = time.perf_counter() - t
     sink.close()  # waits for the file to be written
     cpu = time.process_time() - c + (getattr(sink, "writer_cpu", None) or 0.0)
-    return time.perf_counter() - t, cpu, ticks, setup, path.stat().st_size
+    wall = time.perf_counter() - t
+    return Recorded(wall, handed, cpu, ticks, setup, path.stat().st_size, type(sink).__name__)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -81,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--coverage", type=float, default=0.10)
     ap.add_argument("--ticks", type=int, default=5000)
     ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--in-process", action="store_true", help="also record in this process")
+    ap.add_argument("--in-process", action="store_true", help="record in this process")
     ap.add_argument(
         "--pin",
         type=int,
@@ -99,67 +113,68 @@ def main(argv: list[str] | None = None) -> int:
         PINNED = (mine, set(cores) - mine)
         os.sched_setaffinity(0, mine)
     m = ethogram.load("intercept", [f"world.obstacles.field.coverage={args.coverage}"])
-    rt = Runtime(m, 1)
-    modes = {"writer process": True} | ({"in process": False} if args.in_process else {})
-    # per round, microseconds per tick: wall and CPU, unrecorded and per recording mode
-    wall_p: list[float] = []
-    cpu_p: list[float] = []
-    wall_r: dict[str, list[float]] = {k: [] for k in modes}
-    cpu_r: dict[str, list[float]] = {k: [] for k in modes}
-    setups: dict[str, list[float]] = {k: [] for k in modes}
-    sizes: list[float] = []
+    # one runtime each: a recorder asks the assemblages to keep their members' vectors, which
+    # the unrecorded runs must not do
+    rt, rt_rec = Runtime(m, 1), Runtime(m, 1)
+    process = not args.in_process
+    want = "ProcessSink" if process else "LocalSink"
+    plain: list[tuple[float, float, int]] = []
+    runs: list[Recorded] = []
     with tempfile.TemporaryDirectory() as d:
         unrecorded(rt, 500)
-        for process in modes.values():
-            recorded(rt, 500, Path(d) / "warm.rrd", process)
+        recorded(rt_rec, 500, Path(d) / "warm.rrd", process)
         for i in range(args.rounds):
-            w, c, n = unrecorded(rt, args.ticks)
-            wall_p.append(1e6 * w / n)
-            cpu_p.append(1e6 * c / n)
-            for mode, process in modes.items():
-                w, c, n, setup, size = recorded(rt, args.ticks, Path(d) / f"r{i}.rrd", process)
-                wall_r[mode].append(1e6 * w / n)
-                cpu_r[mode].append(1e6 * c / n)
-                setups[mode].append(setup)
-                sizes.append(size / n)
-
-    def ratio(rec: list[float], plain: list[float]) -> float:
-        return round(statistics.median(r / p for r, p in zip(rec, plain, strict=True)), 2)
+            plain.append(unrecorded(rt, args.ticks))
+            runs.append(recorded(rt_rec, args.ticks, Path(d) / f"r{i}.rrd", process))
+            if runs[-1].sink != want:
+                raise SystemExit(f"recorded by {runs[-1].sink}, not {want}: can_fork() said no")
 
     med = statistics.median
-    out: dict = {
-        "unrecorded_us_per_tick": round(med(wall_p), 2),
-        "unrecorded_cpu_us_per_tick": round(med(cpu_p), 2),
-        "bytes_per_tick": round(med(sizes)),
+
+    def us(x: float, n: int) -> float:
+        return 1e6 * x / n
+
+    def ratio(f: object) -> float:  # the median of the rounds' ratios
+        return round(med(f(r) / us(p[0], p[2]) for r, p in zip(runs, plain, strict=True)), 2)
+
+    out = {
+        "mode": "writer process" if process else "in process",
         "rounds": args.rounds,
+        "ticks_per_round": round(med(r.ticks for r in runs)),
+        "unrecorded_us_per_tick": round(med(us(w, n) for w, _, n in plain), 2),
+        "unrecorded_cpu_us_per_tick": round(med(us(c, n) for _, c, n in plain), 2),
+        "recorded_us_per_tick": round(med(us(r.wall, r.ticks) for r in runs), 2),
+        "ratio": ratio(lambda r: us(r.wall, r.ticks)),
+        "ticks_ratio": ratio(lambda r: us(r.ticks_wall, r.ticks)),
+        "finish_ms": round(1e3 * med(r.wall - r.ticks_wall for r in runs), 1),
+        "recorded_cpu_us_per_tick": round(med(us(r.cpu, r.ticks) for r in runs), 2),
+        "cpu_ratio": round(
+            med(r.cpu / r.ticks / (p[1] / p[2]) for r, p in zip(runs, plain, strict=True)), 2
+        ),
+        "setup_s": round(med(r.setup for r in runs), 3),
+        "bytes_per_tick": round(med(r.size / r.ticks for r in runs)),
+        "pinned_core": sorted(PINNED[0])[0] if PINNED else None,
     }
-    for mode in modes:
-        key = mode.replace(" ", "_")
-        out[key] = {
-            "recorded_us_per_tick": round(med(wall_r[mode]), 2),
-            "ratio": ratio(wall_r[mode], wall_p),  # the median of the rounds' ratios
-            "recorded_cpu_us_per_tick": round(med(cpu_r[mode]), 2),
-            "cpu_ratio": ratio(cpu_r[mode], cpu_p),
-            "setup_s": round(med(setups[mode]), 3),
-        }
     if args.json:
         print(json.dumps(out))
         return 0
-    pin = f", on core {sorted(PINNED[0])[0]} (writer: the others)" if PINNED else ""
+    o = out
+    pin = f", on core {o['pinned_core']} (the writer on the others)" if PINNED else ""
     print(f"intercept at {args.coverage:.0%}: {args.rounds} rounds of {args.ticks} ticks{pin}")
-    print("(medians; us per tick; ratio: recorded / unrecorded, the median of the rounds')")
-    print(f"  {'':<16} {'wall':>8} {'ratio':>7} {'CPU':>8} {'ratio':>7}  set-up")
+    print(f"recorded by the {o['mode']}; medians; ratio = recorded / unrecorded\n")
+    print(f"  unrecorded            {o['unrecorded_us_per_tick']:6.1f} us/tick")
     print(
-        f"  {'unrecorded':<16} {out['unrecorded_us_per_tick']:>8.1f} {'':>7} "
-        f"{out['unrecorded_cpu_us_per_tick']:>8.1f}"
+        f"  recorded              {o['recorded_us_per_tick']:6.1f} us/tick   {o['ratio']:.2f} x"
+        "   (first tick to a complete file)"
     )
-    for mode in modes:
-        o = out[mode.replace(" ", "_")]
-        print(
-            f"  {mode:<16} {o['recorded_us_per_tick']:>8.1f} {o['ratio']:>6.2f}x "
-            f"{o['recorded_cpu_us_per_tick']:>8.1f} {o['cpu_ratio']:>6.2f}x  {o['setup_s']} s"
-        )
-    print(f"  file: {out['bytes_per_tick']} bytes per tick")
+    print(f"    the ticks{'':28}{o['ticks_ratio']:.2f} x   (to the last batch handed over)")
+    print(f"    finishing the file  {o['finish_ms']:6.1f} ms")
+    print(
+        f"  CPU                   {o['recorded_cpu_us_per_tick']:6.1f} us/tick   "
+        f"{o['cpu_ratio']:.2f} x   (this process and the writer)"
+    )
+    print(f"  set-up                {o['setup_s']:6.3f} s once per recording (writer, static map)")
+    print(f"  file                  {o['bytes_per_tick']:6d} bytes per tick")
     return 0
 
 

@@ -20,9 +20,9 @@ A recording tells the whole story of a run and opens laid out (a default bluepri
   policy changes, alpha, epsilon and every Q value, on the ``scenario`` timeline: the paper's
   Figs. 2 and 3.
 
-Timelines: ``tick`` and ``sim_time``; ``scenario`` when learning. A learning recording replays
-chosen scenarios in full (``first``, ``last``, ``every:N``, ``all``) on one continuous ``tick``
-timeline, scenario after scenario.
+Timelines: ``tick`` and ``sim_time`` (the tick in simulated seconds); ``scenario`` when
+learning. A learning recording replays chosen scenarios in full (``first``, ``last``,
+``every:N``, ``all``) one after another, on continuous ``tick`` and ``sim_time`` timelines.
 
 Cost: per-tick data is buffered in plain lists and sent in columns every ``flush_every`` ticks
 and at the end; static geometry is logged once. The recorders describe what to log as plain data
@@ -271,8 +271,8 @@ class RunRecorder:
         self.buffers = [_AgentBuffer() for _ in self.names]
         self.tick_offset = 0
         self.scenario: int | None = None
-        #: The runs the buffers hold: (first tick, tick offset, scenario), in tick order.
-        self._spans: list[tuple[int, int, int | None]] = []
+        #: The runs the buffers hold: (first tick, scenario), in tick order.
+        self._spans: list[tuple[int, int | None]] = []
         self._last_tick = -1
         self._pending = 0
         #: Time columns built during a flush, by their ticks (agents share theirs).
@@ -485,7 +485,7 @@ class RunRecorder:
             self._spans = []
         self.tick_offset = tick_offset
         self.scenario = scenario
-        self._spans.append((tick_offset, tick_offset, scenario))
+        self._spans.append((tick_offset, scenario))
         self._tracks = [
             _Track(i, ag, c, b)
             for i, (ag, c, b) in enumerate(
@@ -629,18 +629,22 @@ class RunRecorder:
 
     # -- flushing ---------------------------------------------------------------------------
     def _index(self, ticks: Sequence[int] | np.ndarray) -> list[tuple[str, str, np.ndarray]]:
-        """The time columns of buffered rows: ``tick``; ``sim_time`` and ``scenario`` from the
-        run each tick belongs to."""
+        """The time columns of buffered rows: ``tick``, ``sim_time`` (the tick in simulated
+        seconds) and, when learning, ``scenario`` (the run each tick belongs to).
+
+        All three grow with the tick, also across a learning session's replays, which follow one
+        another on every timeline. (A ``sim_time`` restarting with each replay would lay the
+        replays over each other on that timeline, and rerun ingests a column whose times go back
+        four times slower: 1 ms more per column of 2000 rows, measured.)"""
         t = np.asarray(ticks, dtype=np.int64)
         key = t.tobytes()  # agents alive together share their dense rows' ticks
         if key in self._indexes:
             return self._indexes[key]
-        starts = np.asarray([s[0] for s in self._spans], dtype=np.int64)
-        run = np.searchsorted(starts, t, side="right") - 1
-        offsets = np.asarray([s[1] for s in self._spans], dtype=np.int64)[run]
-        idx = [("tick", "sequence", t), ("sim_time", "duration", (t - offsets) * self.world.dt)]
-        scenarios = [s[2] for s in self._spans]
+        idx = [("tick", "sequence", t), ("sim_time", "duration", t * self.world.dt)]
+        scenarios = [s[1] for s in self._spans]
         if all(s is not None for s in scenarios):
+            starts = np.asarray([s[0] for s in self._spans], dtype=np.int64)
+            run = np.searchsorted(starts, t, side="right") - 1
             idx.append(("scenario", "sequence", np.asarray(scenarios, dtype=np.int64)[run]))
         self._indexes[key] = idx
         return idx

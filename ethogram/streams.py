@@ -35,7 +35,7 @@ import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -200,6 +200,8 @@ def _write(conn: Any, target: Target, owners_end: Any) -> None:
     stop (``None``) or the pipe ends, then finish the file."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the owner decides when the recording ends
     owners_end.close()  # a forked writer holds it too: the pipe would never end if it kept it
+    with suppress(OSError):  # a background job: where it shares a core, the simulation goes first
+        os.nice(10)
 
     def tell(*message: Any) -> None:
         """Report to the owner, who may be gone (then what arrived is still written)."""
