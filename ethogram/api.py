@@ -69,6 +69,10 @@ def run(
     ``seed`` defaults to the mission's ``seed``; ``ticks`` to its ``ticks``. With ``record`` the
     run is recorded to that ``.rrd`` file (see :mod:`ethogram.recording`).
     """
+    if record is not None:
+        from ethogram.streams import prestart
+
+        prestart()  # the writer imports rerun while the mission loads
     rt = Runtime(_mission(mission, overrides, stubs), seed)
     if record is None:
         return rt.run(ticks=ticks)
@@ -102,6 +106,10 @@ def learn(
     """
     from ethogram.learner.session import Session
 
+    if record is not None:
+        from ethogram.streams import prestart
+
+        prestart()  # the writer imports rerun while the mission loads
     s = Session(
         _mission(mission, overrides, stubs),
         seed,

@@ -120,7 +120,7 @@ def _add_record_args(p: argparse.ArgumentParser, learning: bool = False) -> None
         g.add_argument(
             "--record-scenarios",
             type=_scenarios,
-            default=_scenarios("first,last"),
+            default="first,last",
             metavar="WHICH",
             help="scenarios replayed in full: first, last, every:N, all, none "
             "(comma-separated; default first,last)",
@@ -414,6 +414,14 @@ def _serve_until_interrupted(sink: Any) -> None:
         pass
     finally:
         sink.close()
+
+
+def _prestart_writer(args: argparse.Namespace) -> None:
+    """A recording is coming: let its writer process import rerun while the mission loads."""
+    if not args.no_record or args.view or args.serve:
+        from ethogram.streams import prestart
+
+        prestart()
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -876,6 +884,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # --plugin may come before or after the command; a subcommand's default would hide the
     # top level's, so collect them from the command line itself.
     args.plugins = _plugin_flags(argv)
+    if args.command in ("run", "learn"):
+        _prestart_writer(args)
     func: Callable[[argparse.Namespace], int] = args.func
     from ethogram.missions.errors import MissionError
 

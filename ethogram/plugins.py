@@ -74,6 +74,12 @@ def load_plugins(modules: Iterable[str] = (), *, entry_points: bool = True) -> l
     """Load the installed plugins (once) and the ``modules`` given; returns what was loaded
     now. Loading the same plugin again does nothing."""
     global _entry_points_loaded
+    # The built-ins register first, as ethogram's own: imported for the first time inside a
+    # plugin's registering_from block (a plugin importing ethogram.triggers), they would be
+    # counted as that plugin's.
+    import ethogram.assemblages
+    import ethogram.triggers  # noqa: F401
+
     now = []
     if entry_points and not _entry_points_loaded:
         _entry_points_loaded = True

@@ -43,9 +43,10 @@ from typing import Any
 
 import numpy as np
 
-from ethogram.missions.fsa import FSA
-from ethogram.sim.obstacles import Disc, Polygon, Segment
 from ethogram.streams import Sink, Strips, Target, open_sink
+
+# The mission and world modules are imported where they are used: importing this module stays
+# cheap, so the command line can start a recording's writer before it loads a mission.
 
 __all__ = [
     "LearningRecorder",
@@ -277,8 +278,12 @@ class RunRecorder:
         self._pending = 0
         #: Time columns built during a flush, by their ticks (agents share theirs).
         self._indexes: dict[bytes, list[tuple[str, str, np.ndarray]]] = {}
+        from ethogram.missions.fsa import FSA
+
         for c in runtime.controllers:
             _keep(c.behaviour)
+        #: Per agent, whether an FSA runs it (its state timeline shows the top-level state).
+        self._is_fsa = [isinstance(c.behaviour, FSA) for c in runtime.controllers]
         #: Per agent, the named triggers its behaviour can evaluate (the others never change).
         self._used = [_used_triggers(c) for c in runtime.controllers]
         self._triggers = [
@@ -297,6 +302,9 @@ class RunRecorder:
     # -- static -----------------------------------------------------------------------------
     def static(self) -> None:
         """Log what never changes: the map's geometry, styles, state sets, the FSA graphs."""
+        from ethogram.missions.fsa import FSA
+        from ethogram.sim.obstacles import Disc, Polygon, Segment
+
         log, world = self.sink.log, self.world
         w, h = world.spec.size
         # Rerun's 2D views point y down (image coordinates); the world's y points up.
@@ -591,7 +599,7 @@ class RunRecorder:
             b.labels.append(f"{ag.name}: {state}")
             rows = self._state_rows.setdefault(ag.name, ([], []))
             rows[0].append(tick)
-            rows[1].append(state.split("/")[0] if isinstance(c.behaviour, FSA) else state)
+            rows[1].append(state.split("/")[0] if self._is_fsa[tr.index] else state)
         leaf = c.behaviour.leaf()
         if leaf is not tr.leaf:
             tr.leaf = leaf
@@ -649,6 +657,39 @@ class RunRecorder:
         self._indexes[key] = idx
         return idx
 
+    def _send_dense(self, base: str, max_speed: float, b: _AgentBuffer) -> None:
+        """An agent's dense rows: its positions, commands and schema vectors."""
+        send = self.sink.send_columns
+        rows = np.array(b.rows, dtype=np.float64).reshape(-1, 6)
+        kind = rows[:, 5].astype(np.int64)
+        pos = rows[kind != ONLY_COMMAND]
+        if len(pos):
+            xyz = np.zeros((len(pos), 3), dtype=np.float32)  # rerun's own precision
+            xyz[:, :2] = pos[:, 1:3]
+            send(base, self._index(pos[:, 0].astype(np.int64)), "Transform3D", translation=xyz)
+        act = rows[kind != ONLY_POSITION][:, [0, 3, 4, 5]]
+        if not len(act):
+            return
+        act[act[:, 3] < 0, 3] = 0  # ONLY_COMMAND: no schema vectors
+        idx = self._index(act[:, 0].astype(np.int64))
+        # Vectors are drawn as the distance they would cover in ARROW_SECONDS.
+        cmd = (act[:, 1:3] * ARROW_SECONDS).astype(np.float32)
+        send(f"{base}/command", idx, "Arrows2D", vectors=cmd)
+        comp = np.asarray(b.comp, dtype=np.float64).reshape(-1, 2) * (max_speed * ARROW_SECONDS)
+        # a repulsion inside a safety margin is "infinite" (1e9): draw it at twice the top
+        # speed, so one arrow does not swallow the map
+        norm = np.hypot(comp[:, 0], comp[:, 1])
+        cap = 2 * max_speed * ARROW_SECONDS
+        big = norm > cap
+        comp[big] *= (cap / norm[big])[:, None]
+        send(
+            f"{base}/schemas",
+            idx,
+            "Arrows2D",
+            partition=act[:, 3].astype(np.int64),
+            vectors=comp.astype(np.float32),
+        )
+
     def flush(self) -> None:
         """Send everything buffered, in columns."""
         send = self.sink.send_columns
@@ -656,35 +697,7 @@ class RunRecorder:
         for name, ms, b in zip(self.names, self.speeds, self.buffers, strict=True):
             base = f"world/map/agents/{name}"
             if b.rows:
-                rows = np.array(b.rows, dtype=np.float64).reshape(-1, 6)
-                kind = rows[:, 5].astype(np.int64)
-                pos = rows[kind != ONLY_COMMAND]
-                if len(pos):
-                    xyz = np.zeros((len(pos), 3), dtype=np.float32)  # rerun's own precision
-                    xyz[:, :2] = pos[:, 1:3]
-                    index = self._index(pos[:, 0].astype(np.int64))
-                    send(base, index, "Transform3D", translation=xyz)
-                act = rows[kind != ONLY_POSITION][:, [0, 3, 4, 5]]
-                act[act[:, 3] < 0, 3] = 0  # ONLY_COMMAND: no schema vectors
-            if b.rows and len(act):
-                idx = self._index(act[:, 0].astype(np.int64))
-                # Vectors are drawn as the distance they would cover in ARROW_SECONDS.
-                cmd = (act[:, 1:3] * ARROW_SECONDS).astype(np.float32)
-                send(f"{base}/command", idx, "Arrows2D", vectors=cmd)
-                comp = np.asarray(b.comp, dtype=np.float64).reshape(-1, 2) * (ms * ARROW_SECONDS)
-                # a repulsion inside a safety margin is "infinite" (1e9): draw it at twice the
-                # top speed, so one arrow does not swallow the map
-                norm = np.hypot(comp[:, 0], comp[:, 1])
-                cap = 2 * ms * ARROW_SECONDS
-                big = norm > cap
-                comp[big] *= (cap / norm[big])[:, None]
-                send(
-                    f"{base}/schemas",
-                    idx,
-                    "Arrows2D",
-                    partition=act[:, 3].astype(np.int64),
-                    vectors=comp.astype(np.float32),
-                )
+                self._send_dense(base, ms, b)
             if b.aim:
                 aim = np.array(b.aim, dtype=np.int64).reshape(-1, 2)
                 mark = np.asarray(b.mark, dtype=np.float32).reshape(-1, 2)
@@ -762,6 +775,8 @@ def _prefix_strips(
 
 def _used_triggers(controller: Any) -> dict[str, Any]:
     """The controller's named triggers that its behaviour (FSA, sub-FSAs, Q coordinator) uses."""
+    from ethogram.missions.fsa import FSA
+
     seen: set[int] = set()
 
     def triggers_of(t: Any) -> None:
@@ -793,6 +808,7 @@ def _used_triggers(controller: Any) -> dict[str, Any]:
 def _keep(behaviour: Any) -> None:
     """Ask every assemblage under a behaviour to keep its members' vectors."""
     from ethogram.assemblages import Assemblage
+    from ethogram.missions.fsa import FSA
 
     if isinstance(behaviour, Assemblage):
         behaviour.keep = True

@@ -195,13 +195,22 @@ def _uninterrupted() -> Iterator[None]:
                 raise KeyboardInterrupt
 
 
-def _write(conn: Any, target: Target, owners_end: Any) -> None:
-    """The writer process: open the stream, report, apply batches of commands until told to
-    stop (``None``) or the pipe ends, then finish the file."""
+def _write(conn: Any, owners_end: Any) -> None:
+    """The writer process: import rerun, receive the :class:`Target`, open the stream, report,
+    apply batches of commands until told to stop (``None``) or the pipe ends, then finish the
+    file. (It starts before it knows its target: see :func:`prestart`.)"""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the owner decides when the recording ends
     owners_end.close()  # a forked writer holds it too: the pipe would never end if it kept it
     with suppress(OSError):  # a background job: where it shares a core, the simulation goes first
         os.nice(10)
+    try:
+        import rerun as rr
+
+        target = conn.recv()
+    except (EOFError, OSError):  # a spare writer its owner never used
+        return
+    if target is None:
+        return
 
     def tell(*message: Any) -> None:
         """Report to the owner, who may be gone (then what arrived is still written)."""
@@ -212,8 +221,6 @@ def _write(conn: Any, target: Target, owners_end: Any) -> None:
                 print(f"ethogram: the recording failed: {message[1]}", file=sys.stderr)
 
     try:
-        import rerun as rr
-
         rec, url, web = _open(target)
     except BaseException as e:  # reported to the owner, who raises
         tell("error", _describe(e))
@@ -330,16 +337,10 @@ class ProcessSink(Sink):
     """A stream in a writer process, fed batches of commands through a pipe."""
 
     def __init__(self, target: Target, *, wait: bool) -> None:
-        import multiprocessing
-
+        global _spare
         super().__init__(target)
-        ctx = multiprocessing.get_context("fork")
-        self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(
-            target=_write, args=(child, target, self._conn), name="ethogram-recorder", daemon=True
-        )
-        self._proc.start()
-        child.close()
+        (self._proc, self._conn), _spare = _spare or _start_writer(), None
+        self._conn.send(target)
         self._ready = False
         self._closed = False
         #: CPU seconds the writer spent writing (after opening the stream), known once closed.
@@ -417,6 +418,30 @@ class ProcessSink(Sink):
             self._proc.join()
 
 
+#: A writer started ahead of its recording (see prestart), and the owner's end of its pipe.
+_spare: tuple[Any, Any] | None = None
+
+
+def _start_writer() -> tuple[Any, Any]:
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    conn, child = ctx.Pipe()
+    proc = ctx.Process(target=_write, args=(child, conn), name="ethogram-recorder", daemon=True)
+    proc.start()
+    child.close()
+    return proc, conn
+
+
+def prestart() -> None:
+    """Start a writer process now, for the next recording this process opens: it imports rerun
+    (0.3 to 0.5 s) while the caller loads its mission. Does nothing where :func:`can_fork` says
+    no, or if one is waiting already; an unused one ends with this process."""
+    global _spare
+    if _spare is None and can_fork():
+        _spare = _start_writer()
+
+
 def display_available() -> bool:
     """Whether a native viewer window could open here (an X11 or Wayland display)."""
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
@@ -447,7 +472,7 @@ def open_sink(target: Target, *, process: bool = True) -> Sink:
             raise RecordingError(f"{target.path}: is a folder, not a recording file")
         if not os.access(folder, os.W_OK):
             raise RecordingError(f"{target.path}: the folder is not writable")
-    if process and can_fork():
+    if process and (_spare is not None or can_fork()):  # a spare was forked when it was safe
         return ProcessSink(target, wait=target.view or target.serve)
     return LocalSink(target)
 
