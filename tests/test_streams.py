@@ -60,7 +60,10 @@ def test_this_process_cannot_fork_a_writer_once_rerun_runs_threads() -> None:
 
 
 def test_the_writer_process_writes_what_this_process_would(tmp_path: Path) -> None:
+    # the writer started ahead, as the command line does (the killed-owner test starts it late)
     out = fresh_process(
+        "from ethogram.streams import prestart\n"
+        "prestart()\n"
         "r, sink = record_run(Runtime(ethogram.load('intercept'), 3), Path('writer.rrd'))\n"
         "print(type(sink).__name__, 'rerun' in sys.modules, r.ticks)\n",
         tmp_path,
