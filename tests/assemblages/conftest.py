@@ -8,21 +8,22 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable
+from functools import partial
 from typing import Any
 
+import factories
 import pytest
+from factories import obj, sense
 
 from ethogram.assemblages import SCHEMAS
-from ethogram.sim.obstacles import Disc, ObstacleIndex, Polygon, Segment
-from ethogram.sim.params import BuildContext, Params, Targeted
+from ethogram.sim.obstacles import Disc, Polygon, Segment
+from ethogram.sim.params import BuildContext, Params
 from ethogram.sim.percept import Percept, Sensed
 from ethogram.sim.roads import Road
 
-BOUNDS = (-50.0, -50.0, 50.0, 50.0)
 ROAD = Road("r", ((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)), width=4.0)
 ROADS = {"r": ROAD}
-PLACES = {"home": (3.0, 4.0)}
 
 #: Values for required parameters, so any registered entry can be built with its defaults.
 REQUIRED: dict[str, Any] = {
@@ -32,106 +33,23 @@ REQUIRED: dict[str, Any] = {
     "pickup": "can",
 }
 
-
-def make_percept(
-    *,
-    obstacles: Iterable[Disc | Polygon | Segment] = (),
-    reach: float = 12.0,
-    x: float = 0.0,
-    y: float = 0.0,
-    heading: float = 0.0,
-    radius: float = 0.5,
-    max_speed: float = 1.0,
-    dt: float = 0.1,
-    noise_key: int = 12345,
-    sensor_range: float = 50.0,
-    tick: int = 0,
-    stamp: int = 0,
-    objects: Mapping[str, Sensed] | None = None,
-) -> Percept:
-    """A Percept of agent ``me`` at ``(x, y)``; ``objects`` are what the object sensor reports."""
-    idx = ObstacleIndex.build(list(obstacles), BOUNDS, reach)
-    objs = dict(objects or {})
-    p = Percept(
-        agent="me",
-        index=0,
-        kind="robot",
-        radius=radius,
-        max_speed=max_speed,
-        dt=dt,
-        noise_key=noise_key,
-        sensor_range=sensor_range,
-        obstacle_index=idx,
-        roads=dict(ROADS),
-        places=dict(PLACES),
-        sense_objects=(lambda _p: objs) if objs else None,
-    )
-    p.x, p.y, p.heading = x, y, heading
-    p.tick, p.stamp, p.t = tick, stamp, tick * dt
-    return p
+#: A Percept of agent ``me`` at ``(x, y)`` (see factories.make_percept), on this folder's road.
+make_percept = partial(factories.make_percept, roads=ROADS, reach=12.0, noise_key=12345, stamp=0)
+ctx = partial(factories.ctx, ROADS)
 
 
 def move(p: Percept, x: float, y: float, *, ticks: int = 1) -> Percept:
     """Put the agent at ``(x, y)`` and advance the clock by ``ticks`` (fresh per-tick caches)."""
-    p.x, p.y = x, y
-    p.tick += ticks
-    p.stamp += ticks
-    p.t = p.tick * p.dt
-    p._sensed_objects = None
-    return p
-
-
-def sense(
-    p: Percept,
-    name: str,
-    x: float,
-    y: float,
-    *,
-    kind: str = "tank",
-    radius: float = 0.5,
-    velocity: tuple[float, float] | None = None,
-    detected: bool = True,
-) -> Sensed:
-    """Report agent ``name`` at ``(x, y)``; with ``velocity``, a full track (six samples, one
-    second apart) at that constant velocity gives it."""
-    s = Sensed(name, kind, radius, True, 5)
-    s.x, s.y = x, y
-    s.distance = math.hypot(x - p.x, y - p.y)
-    s.detected = detected
-    s.tick = p.tick
-    if velocity is not None:
-        vx, vy = velocity
-        for k in range(5, 0, -1):
-            s.track.append((p.t - k, x - k * vx, y - k * vy))
-    s.track.append((p.t, x, y))
-    p.sensed[name] = s
-    return s
-
-
-def obj(name: str, kind: str, x: float, y: float, p_x: float = 0.0, p_y: float = 0.0, r=0.2):
-    """A sensed object (not an agent) at ``(x, y)`` seen from ``(p_x, p_y)``."""
-    s = Sensed(name, kind, r, False, 1)
-    s.x, s.y = x, y
-    s.distance = math.hypot(x - p_x, y - p_y)
-    s.detected = True
-    return s
+    return factories.advance(p, ticks, x=x, y=y)
 
 
 def default_params(model: type[Params], **extra: Any) -> Params:
     """``model`` validated with its defaults, plus generic values for its required keys."""
-    kw = {
-        k: v
-        for k, v in REQUIRED.items()
-        if k in model.model_fields and model.model_fields[k].is_required()
-    }
-    if issubclass(model, Targeted) and "class" not in extra:
-        kw["target"] = "t"
+    kw = factories.required_kw(model, REQUIRED)
+    if "class" in extra:  # a class instead of a target
+        kw.pop("target", None)
     kw.update(extra)
     return model.model_validate(kw)
-
-
-def ctx(salt: int = 0) -> BuildContext:
-    return BuildContext("me", PLACES, ROADS, salt)
 
 
 def build_schema(name: str, *, salt: int = 0, **kw: Any) -> Callable[[Percept], tuple]:
