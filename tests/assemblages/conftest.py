@@ -19,7 +19,7 @@ from factories import obj, sense
 from ethogram.assemblages import SCHEMAS
 from ethogram.sim.obstacles import Disc, Polygon, Segment
 from ethogram.sim.params import BuildContext, Params
-from ethogram.sim.percept import Percept, Sensed
+from ethogram.sim.percept import Percept
 from ethogram.sim.roads import Road
 
 ROAD = Road("r", ((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)), width=4.0)
@@ -67,16 +67,6 @@ def _make_percept() -> Callable[..., Percept]:
 @pytest.fixture(name="move")
 def _move() -> Callable[..., Percept]:
     return move
-
-
-@pytest.fixture(name="sense")
-def _sense() -> Callable[..., Sensed]:
-    return sense
-
-
-@pytest.fixture(name="obj")
-def _obj() -> Callable[..., Sensed]:
-    return obj
 
 
 @pytest.fixture(name="default_params")

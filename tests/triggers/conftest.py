@@ -16,7 +16,7 @@ from factories import obj, sense
 
 from ethogram.sim.obstacles import Disc
 from ethogram.sim.params import BuildContext
-from ethogram.sim.percept import Percept, Sensed
+from ethogram.sim.percept import Percept
 from ethogram.sim.roads import Road
 from ethogram.triggers import TRIGGERS, Trigger
 
@@ -78,16 +78,6 @@ def _make_percept() -> Callable[..., Percept]:
 @pytest.fixture(name="tick")
 def _tick() -> Callable[..., Percept]:
     return tick
-
-
-@pytest.fixture(name="sense")
-def _sense() -> Callable[..., Sensed]:
-    return sense
-
-
-@pytest.fixture(name="obj")
-def _obj() -> Callable[..., Sensed]:
-    return obj
 
 
 @pytest.fixture(name="make_trigger")
