@@ -110,12 +110,15 @@ def learn(
         from ethogram.streams import prestart
 
         prestart()  # the writer imports rerun while the mission loads
+    from ethogram.plugins import loaded_modules
+
     s = Session(
         _mission(mission, overrides, stubs),
         seed,
         scenarios=scenarios,
         ticks=ticks,
         out=Path(out) if out is not None else None,
+        plugins=loaded_modules(),
     )
     if record is None:
         return s.run(progress)
@@ -135,8 +138,9 @@ def resume(
     """Continue the session checkpointed in ``out`` to its end (or to ``scenarios``); the result
     is exactly that of an uninterrupted session."""
     from ethogram.learner.session import Session
+    from ethogram.plugins import load_plugins
 
-    return Session.resume(Path(out), scenarios).run(progress)
+    return Session.resume(Path(out), scenarios, load_plugins=load_plugins).run(progress)
 
 
 def experiment(

@@ -547,7 +547,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
                 f"--resume takes the mission and its options from the checkpoint; "
                 f"drop {', '.join(clash)}"
             )
-        session = Session.resume(Path(args.resume), args.scenarios)
+        from ethogram.plugins import load_plugins
+
+        session = Session.resume(Path(args.resume), args.scenarios, load_plugins=load_plugins)
     else:
         m = _load(args.mission or "intercept", args.overrides, args.stubs)
         _print_warnings(m)
@@ -563,7 +565,11 @@ def cmd_learn(args: argparse.Namespace) -> int:
                 f"--out {out} already holds a session: resume it with "
                 f"--resume {out}, or choose another folder"
             )
-        session = Session(m, seed, scenarios=args.scenarios, ticks=args.ticks, out=out)
+        from ethogram.plugins import loaded_modules
+
+        session = Session(
+            m, seed, scenarios=args.scenarios, ticks=args.ticks, out=out, plugins=loaded_modules()
+        )
     progress = _Progress(session.scenarios, len(session.rows))
     out_dir = session.out if session.out is not None else Path(".")
     path = _record_path(args, out_dir / "learning.rrd")

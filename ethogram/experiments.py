@@ -404,10 +404,10 @@ class Experiment:
         self.scenarios = scenarios
         self.ticks = ticks
         self.out = out
-        from ethogram.plugins import loaded
+        from ethogram.plugins import loaded_modules
 
         #: the --plugin modules loaded here, for the workers (and a resume) to load too
-        self.plugins = tuple(k.split(" ", 1)[1] for k in loaded() if k.startswith("module "))
+        self.plugins = loaded_modules()
         self.cells = [tuple(combo) for combo in itertools.product(*(a.values for a in self.axes))]
         self._check_cells()
 

@@ -51,6 +51,13 @@ def loaded() -> dict[str, str]:
     return dict(_done)
 
 
+def loaded_modules() -> tuple[str, ...]:
+    """The ``--plugin`` modules loaded so far, in order: what a run that must be repeated
+    elsewhere (a worker, a resumed session or experiment) has to load again. Installed plugins
+    load by themselves."""
+    return tuple(k.split(" ", 1)[1] for k in _done if k.startswith("module "))
+
+
 def _load(key: str, source: str, target: str) -> None:
     module, _, attr = target.partition(":")
     with registering_from(source):

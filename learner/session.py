@@ -23,7 +23,7 @@ import json
 import os
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -207,6 +207,7 @@ class Session:
         ticks: int | None = None,
         out: Path | None = None,
         checkpoint_every: int = 25,
+        plugins: Sequence[str] = (),
     ) -> None:
         learn = mission.model.learn
         if learn is None:
@@ -227,6 +228,9 @@ class Session:
         self.ticks = int(learn.ticks if ticks is None else ticks)
         self.out = Path(out) if out is not None else None
         self.checkpoint_every = max(1, checkpoint_every)
+        #: Plugin modules the mission needs (``--plugin``), kept in the checkpoint so a resume
+        #: can load them before it reads the mission again.
+        self.plugins = tuple(plugins)
         self.runtime = Runtime(mission, self.seed)
         self.agent_index = list(mission.model.agents).index(learn.agent)
         self.coordinator = self._coordinator()
@@ -386,6 +390,7 @@ class Session:
                 "text": self.mission.source.text,
                 "overrides": list(self.mission.overrides),
             },
+            "plugins": list(self.plugins),
             "seed": self.seed,
             "scenarios": self.scenarios,
             "ticks": self.ticks,
@@ -492,8 +497,16 @@ class Session:
         return policy_yaml(doc, header)
 
     @classmethod
-    def resume(cls, out: Path, scenarios: int | None = None, checkpoint_every: int = 25) -> Session:
-        """The session checkpointed in ``out``, ready to run its remaining scenarios."""
+    def resume(
+        cls,
+        out: Path,
+        scenarios: int | None = None,
+        checkpoint_every: int = 25,
+        load_plugins: Callable[[Sequence[str]], object] | None = None,
+    ) -> Session:
+        """The session checkpointed in ``out``, ready to run its remaining scenarios.
+        ``load_plugins`` loads the plugin modules the checkpoint names before its mission is
+        read again (the front end passes :func:`ethogram.plugins.load_plugins`)."""
         path = Path(out) / "session.json"
         try:
             state = json.loads(path.read_text(encoding="utf-8"))
@@ -543,6 +556,9 @@ class Session:
                     )
                 ]
             )
+        plugins = state.get("plugins", [])
+        if plugins and load_plugins is not None:
+            load_plugins(plugins)
         m = state["mission"]
         mission = loads(m["text"], m["path"], m["overrides"])
         s = cls(
@@ -552,6 +568,7 @@ class Session:
             ticks=state["ticks"],
             out=Path(out),
             checkpoint_every=checkpoint_every,
+            plugins=plugins,
         )
         s.learner.restore(state["learner"])
         s.rows = [ScenarioRow.from_dict(r) for r in state["rows"]]

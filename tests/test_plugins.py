@@ -178,3 +178,22 @@ def test_a_missing_plugin_module(orbit: Path) -> None:
     assert r.returncode == 2
     assert "--plugin no_such_plugin: cannot import 'no_such_plugin'" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_a_resumed_session_loads_the_plugins_it_was_started_with(tmp_path: Path) -> None:
+    from ethogram.missions.loader import bundled_path
+
+    text = bundled_path("intercept").read_text()
+    mission = tmp_path / "intercept-plus.yaml"
+    # a trigger only the plugin knows: the mission cannot be read without it
+    mission.write_text(text.replace("triggers:\n", "triggers:\n  ALWAYS: {use: Always}\n", 1))
+    loose = str(HERE / "loose")
+    learn = ("--plugin", "ethogram_loose", "learn", str(mission), "--scenarios", "4", "--out", "o")
+    r = ethogram(None, *learn, "--no-record", cwd=tmp_path, extra=loose)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "o" / "session.json").read_text())["plugins"] == [
+        "ethogram_loose"
+    ]
+    r = ethogram(None, "learn", "--resume", "o", "--scenarios", "6", cwd=tmp_path, extra=loose)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "o" / "session.json").read_text())["done"] == 6
