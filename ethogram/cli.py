@@ -127,25 +127,39 @@ def _add_record_args(p: argparse.ArgumentParser, learning: bool = False) -> None
         )
 
 
-def _parser() -> argparse.ArgumentParser:
+def _common(after_command: bool) -> argparse.ArgumentParser:
+    """The options that may come before or after the command. A subcommand's parser sets every
+    option it knows in the namespace, so after the command they default to nothing (SUPPRESS:
+    ``--debug`` before the command stays on) and ``--plugin`` goes to ``plugins_after``, which
+    main() appends to the ones given before."""
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    common.add_argument(
+        "--debug",
+        action="store_true",
+        default=argparse.SUPPRESS if after_command else False,
+        help="show tracebacks of internal errors",
+    )
     common.add_argument(
         "--plugin",
-        dest="plugins",
+        dest="plugins_after" if after_command else "plugins",
         action="append",
-        default=[],
+        default=argparse.SUPPRESS if after_command else [],
         metavar="MODULE",
         help="import MODULE first: a plugin that adds motor schemas, triggers or assemblages "
         "(repeatable; installed plugins load by themselves)",
     )
+    return common
+
+
+def _parser() -> argparse.ArgumentParser:
+    common = _common(after_command=True)  # the subcommands'
     p = _Parser(
         prog="ethogram",
         description="Behaviour-based robot missions: validate, run and draw YAML missions of "
         "motor-schema assemblages and perceptual triggers.",
         epilog="A mission is a file path or the name of a bundled mission "
         "(intercept, patrol, forage). Run 'ethogram COMMAND --help' for a command's options.",
-        parents=[common],
+        parents=[_common(after_command=False)],
     )
     p.add_argument("--version", action="version", version=f"ethogram {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -870,26 +884,12 @@ def cmd_graph(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _plugin_flags(argv: Sequence[str]) -> list[str]:
-    out = []
-    for i, a in enumerate(argv):
-        if a == "--":
-            break
-        if a == "--plugin" and i + 1 < len(argv):
-            out.append(argv[i + 1])
-        elif a.startswith("--plugin="):
-            out.append(a.split("=", 1)[1])
-    return out
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``ethogram`` command; returns the exit code."""
     parser = _parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
-    # --plugin may come before or after the command; a subcommand's default would hide the
-    # top level's, so collect them from the command line itself.
-    args.plugins = _plugin_flags(argv)
+    args.plugins = [*args.plugins, *getattr(args, "plugins_after", [])]
     if args.command in ("run", "learn"):
         _prestart_writer(args)
     func: Callable[[argparse.Namespace], int] = args.func

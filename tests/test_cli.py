@@ -169,8 +169,9 @@ def test_internal_fault_is_one_line_and_debug_shows_the_traceback(tmp_path: Path
         "from ethogram.cli import main\n"
         "sys.exit(main(sys.argv[1:]))\n"
     )
-    for debug in (False, True):
-        args = [sys.executable, "-c", code, "run", "intercept"] + (["--debug"] if debug else [])
+    # --debug before the command or after it
+    for debug in ([], ["--debug", "run", "intercept"], ["run", "intercept", "--debug"]):
+        args = [sys.executable, "-c", code, *(debug or ["run", "intercept", "--no-record"])]
         p = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=60)
         assert p.returncode == 1
         if debug:
@@ -181,3 +182,18 @@ def test_internal_fault_is_one_line_and_debug_shows_the_traceback(tmp_path: Path
                 "ethogram: internal error: RuntimeError: simulated fault (run again with --debug "
                 "for the traceback)"
             ]
+
+
+def test_plugin_flags_before_and_after_the_command_all_load(tmp_path: Path) -> None:
+    code = (
+        "import sys, ethogram.plugins as pl\n"
+        "pl.load_plugins = lambda mods=(), **k: print('load', list(mods)) or []\n"
+        "from ethogram.cli import main\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    args = ["--plugin", "a", "validate", "intercept", "--plugin", "b", "--plugin=c"]
+    p = subprocess.run(
+        [sys.executable, "-c", code, *args], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert p.returncode == 0, p.stderr
+    assert "load ['a', 'b', 'c']" in p.stdout.splitlines()
