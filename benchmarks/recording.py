@@ -124,8 +124,14 @@ def main(argv: list[str] | None = None) -> int:
         unrecorded(rt, 500)
         recorded(rt_rec, 500, Path(d) / "warm.rrd", process)
         for i in range(args.rounds):
-            plain.append(unrecorded(rt, args.ticks))
-            runs.append(recorded(rt_rec, args.ticks, Path(d) / f"r{i}.rrd", process))
+            # alternate which goes first (ABBA): the first of a pair runs measurably slower or
+            # faster on this machine, whichever it is
+            if i % 2:
+                runs.append(recorded(rt_rec, args.ticks, Path(d) / f"r{i}.rrd", process))
+                plain.append(unrecorded(rt, args.ticks))
+            else:
+                plain.append(unrecorded(rt, args.ticks))
+                runs.append(recorded(rt_rec, args.ticks, Path(d) / f"r{i}.rrd", process))
             if runs[-1].sink != want:
                 raise SystemExit(f"recorded by {runs[-1].sink}, not {want}: can_fork() said no")
 
