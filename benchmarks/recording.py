@@ -56,7 +56,9 @@ class Recorded:
     sink: str
 
 
-def recorded(rt: Runtime, min_ticks: int, path: Path, process: bool) -> Recorded:
+def recorded(
+    rt: Runtime, min_ticks: int, path: Path, process: bool, flush_every: int = 2000
+) -> Recorded:
     """As :func:`unrecorded`, recorded to ``path``."""
     t0 = time.perf_counter()
     sink = open_stream(
@@ -65,7 +67,7 @@ def recorded(rt: Runtime, min_ticks: int, path: Path, process: bool) -> Recorded
         blueprint_=partial(blueprint, rt.spec.size, list(rt.mission.model.fsa)),
         process=process,
     )
-    rec = RunRecorder(sink, rt)
+    rec = RunRecorder(sink, rt, flush_every=flush_every)
     rec.static()
     sink.flush()
     sink.wait_ready()
@@ -97,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--in-process", action="store_true", help="record in this process")
     ap.add_argument(
+        "--flush-every", type=int, default=2000, help="ticks per batch (the recorder's default)"
+    )
+    ap.add_argument(
         "--pin",
         type=int,
         default=-1,
@@ -123,15 +128,19 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as d:
         unrecorded(rt, 500)
         recorded(rt_rec, 500, Path(d) / "warm.rrd", process)
+
+        def rec_round(i: int) -> Recorded:
+            return recorded(rt_rec, args.ticks, Path(d) / f"r{i}.rrd", process, args.flush_every)
+
         for i in range(args.rounds):
             # alternate which goes first (ABBA): the first of a pair runs measurably slower or
             # faster on this machine, whichever it is
             if i % 2:
-                runs.append(recorded(rt_rec, args.ticks, Path(d) / f"r{i}.rrd", process))
+                runs.append(rec_round(i))
                 plain.append(unrecorded(rt, args.ticks))
             else:
                 plain.append(unrecorded(rt, args.ticks))
-                runs.append(recorded(rt_rec, args.ticks, Path(d) / f"r{i}.rrd", process))
+                runs.append(rec_round(i))
             if runs[-1].sink != want:
                 raise SystemExit(f"recorded by {runs[-1].sink}, not {want}: can_fork() said no")
 
