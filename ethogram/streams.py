@@ -157,6 +157,11 @@ def _open(target: Target) -> tuple[Any, str | None, str | None]:
         sinks.append(server)
         url = server.uri
     if target.view:
+        # rerun's spawn looks for the viewer on PATH only; ours may sit next to this Python in
+        # a virtual environment that was never activated
+        folder = str(Path(_viewer()).parent)
+        if folder not in os.environ.get("PATH", "").split(os.pathsep):
+            os.environ["PATH"] = os.pathsep.join([folder, os.environ.get("PATH", "")])
         rec.spawn(port=target.grpc_port + 1, connect=False)
         sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{target.grpc_port + 1}/proxy"))
     bp = target.blueprint() if target.blueprint is not None else None
