@@ -330,7 +330,8 @@ class LocalSink(Sink):
         _apply(self._rr, self._rec, cmd)
 
     def flush(self) -> None:
-        self._rec.flush()
+        """Nothing to hand over: each command was applied, and rerun writes in the background
+        (waiting for it here would stall the run every batch; :meth:`close` waits)."""
 
     def close(self) -> None:
         if self._open:
