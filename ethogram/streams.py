@@ -345,7 +345,7 @@ class ProcessSink(Sink):
     def __init__(self, target: Target, *, wait: bool) -> None:
         global _spare
         super().__init__(target)
-        (self._proc, self._conn), _spare = _spare or _start_writer(), None
+        (self._proc, self._conn), _spare = _take_spare() or _start_writer(), None
         self._conn.send(target)
         self._ready = False
         self._closed = False
@@ -424,8 +424,15 @@ class ProcessSink(Sink):
             self._proc.join()
 
 
-#: A writer started ahead of its recording (see prestart), and the owner's end of its pipe.
-_spare: tuple[Any, Any] | None = None
+#: A writer started ahead of its recording (see prestart), the owner's end of its pipe, and the
+#: process that started it (a forked child inherits the variable, not the writer).
+_spare: tuple[Any, Any, int] | None = None
+
+
+def _take_spare() -> tuple[Any, Any] | None:
+    if _spare is None or _spare[2] != os.getpid():
+        return None
+    return _spare[0], _spare[1]
 
 
 def _start_writer() -> tuple[Any, Any]:
@@ -444,8 +451,8 @@ def prestart() -> None:
     (0.3 to 0.5 s) while the caller loads its mission. Does nothing where :func:`can_fork` says
     no, or if one is waiting already; an unused one ends with this process."""
     global _spare
-    if _spare is None and can_fork():
-        _spare = _start_writer()
+    if _take_spare() is None and can_fork():
+        _spare = (*_start_writer(), os.getpid())
 
 
 def display_available() -> bool:
@@ -478,7 +485,7 @@ def open_sink(target: Target, *, process: bool = True) -> Sink:
             raise RecordingError(f"{target.path}: is a folder, not a recording file")
         if not os.access(folder, os.W_OK):
             raise RecordingError(f"{target.path}: the folder is not writable")
-    if process and (_spare is not None or can_fork()):  # a spare was forked when it was safe
+    if process and (_take_spare() is not None or can_fork()):  # a spare forked when it was safe
         return ProcessSink(target, wait=target.view or target.serve)
     return LocalSink(target)
 
