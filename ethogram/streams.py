@@ -113,20 +113,55 @@ def _column(rr: Any, value: Any) -> Any:
     return pa.ListArray.from_arrays(pa.array(value.offsets, type=pa.int32()), inner, type=dtype)
 
 
-def _apply(rr: Any, rec: Any, cmd: tuple) -> None:
-    """Carry out one command on the ``RecordingStream`` ``rec``."""
+#: The component batch of each archetype field the recorders send in columns. A column built
+#: from it and the archetype's descriptor skips the archetype's own builder, which runs a
+#: converter for every optional field (measured: 0.06 ms a call against 0.006, on columns that
+#: cost 0.3 to 0.4 ms each to send). Fields not listed go through the archetype.
+_BATCHES = {
+    ("Transform3D", "translation"): "Translation3DBatch",
+    ("Arrows2D", "vectors"): "Vector2DBatch",
+    ("Arrows2D", "labels"): "TextBatch",
+    ("Points2D", "positions"): "Position2DBatch",
+    ("Points2D", "labels"): "TextBatch",
+    ("StateChange", "state"): "TextBatch",
+    ("TextLog", "text"): "TextBatch",
+    ("TextLog", "level"): "TextLogLevelBatch",
+    ("Scalars", "scalars"): "ScalarBatch",
+    ("LineStrips2D", "strips"): "LineStrip2DBatch",
+}
+_descriptors: dict[tuple[str, str], Any] = {}
+
+
+def _columns(rr: Any, archetype: str, fields: dict[str, Any], partition: Any) -> list[Any]:
+    cls = getattr(rr, archetype)
+    if not all((archetype, f) in _BATCHES for f in fields):
+        built = cls.columns(**{k: _column(rr, v) for k, v in fields.items()})
+        return list(built.partition(partition) if partition is not None else built)
+    out = []
+    for f, v in fields.items():
+        key = (archetype, f)
+        d = _descriptors.get(key)
+        if d is None:
+            d = _descriptors[key] = getattr(cls, f"descriptor_{f}")()
+        col = rr.ComponentColumn(d, getattr(rr.components, _BATCHES[key])(_column(rr, v)))
+        out.append(col.partition(partition) if partition is not None else col)
+    return out
+
+
+def _apply(rr: Any, rec: Any, cmd: tuple, times: dict[int, tuple] | None = None) -> None:
+    """Carry out one command on the ``RecordingStream`` ``rec``. ``times`` keeps the time
+    columns built for an index, which the commands of one batch share (one agent's rows)."""
     op = cmd[0]
     if op == "columns":
         _, path, index, archetype, fields, partition = cmd
-        cls = getattr(rr, archetype)
-        columns = cls.columns(**{k: _column(rr, v) for k, v in fields.items()})
-        if partition is not None:
-            columns = columns.partition(partition)
-        rec.send_columns(
-            path,
-            indexes=[rr.TimeColumn(name, **{kind: t}) for name, kind, t in index],
-            columns=columns,
-        )
+        hit = times.get(id(index)) if times is not None else None
+        if hit is not None and hit[0] is index:
+            indexes = hit[1]
+        else:
+            indexes = [rr.TimeColumn(name, **{kind: t}) for name, kind, t in index]
+            if times is not None:
+                times[id(index)] = (index, indexes)
+        rec.send_columns(path, indexes=indexes, columns=_columns(rr, archetype, fields, partition))
     elif op == "log":
         _, path, archetype, fields, static = cmd
         rec.log(path, _archetype(rr, archetype, fields), static=static)
@@ -240,8 +275,9 @@ def _write(conn: Any, owners_end: Any) -> None:
                 break
             if batch is None:
                 break
+            times: dict[int, tuple] = {}
             for cmd in batch:
-                _apply(rr, rec, cmd)
+                _apply(rr, rec, cmd, times)
     except BaseException as e:  # a command rerun refused: report it
         _finish(rec)
         tell("error", _describe(e))
@@ -290,7 +326,9 @@ class Sink:
         """Send rows of ``archetype`` at ``path``: ``index`` gives each row's times, ``fields``
         the columns (one value per instance), ``partition`` the instances per row (one each
         without it). A :class:`Strips` field goes in as line strips."""
-        self._command(("columns", path, list(index), archetype, fields, partition))
+        # the same index object for the commands that share it: its time columns are built once
+        index = index if isinstance(index, list) else list(index)
+        self._command(("columns", path, index, archetype, fields, partition))
 
     def set_time(self, timeline: str, **time: Any) -> None:
         """The time of the following :meth:`log` calls on ``timeline`` (``sequence=``...)."""
@@ -318,6 +356,7 @@ class LocalSink(Sink):
         import rerun as rr
 
         self._rr = rr
+        self._times: dict[int, tuple] = {}  # time columns of this batch's indexes
         try:
             self._rec, self.url, self.web_url = _open(target)
         except RecordingError:
@@ -327,11 +366,12 @@ class LocalSink(Sink):
         self._open = True
 
     def _command(self, cmd: tuple) -> None:
-        _apply(self._rr, self._rec, cmd)
+        _apply(self._rr, self._rec, cmd, self._times)
 
     def flush(self) -> None:
         """Nothing to hand over: each command was applied, and rerun writes in the background
         (waiting for it here would stall the run every batch; :meth:`close` waits)."""
+        self._times = {}
 
     def close(self) -> None:
         if self._open:

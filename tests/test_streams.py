@@ -59,6 +59,16 @@ def test_this_process_cannot_fork_a_writer_once_rerun_runs_threads() -> None:
     assert not can_fork()
 
 
+def schemas(path: Path) -> dict[tuple[str, str], tuple[str, dict]]:
+    """Each component column's Arrow type and metadata (its archetype and component type)."""
+    out = {}
+    for ch in rerun_chunk.RrdReader(str(path)).stream().collect().stream():
+        for f in ch.to_record_batch().schema:
+            if ":" in f.name:
+                out[(ch.entity_path, f.name)] = (str(f.type), dict(f.metadata or {}))
+    return out
+
+
 def test_the_writer_process_writes_what_this_process_would(tmp_path: Path) -> None:
     # the writer started ahead, as the command line does (the killed-owner test starts it late)
     out = fresh_process(
@@ -150,3 +160,20 @@ def test_an_owner_killed_mid_run_leaves_what_it_handed_over(tmp_path: Path) -> N
         except Exception:  # not there, or not complete yet
             rows = []
     assert rows == want
+
+
+def test_columns_built_from_component_batches_equal_the_archetypes_own(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import ethogram.streams as streams
+
+    m = ethogram.load("forage")  # objects, labels, trails, states, triggers, the log
+    fast, slow = tmp_path / "fast.rrd", tmp_path / "slow.rrd"
+    record_run(Runtime(m, 2), fast, ticks=400)
+    monkeypatch.setattr(streams, "_BATCHES", {})  # every column through its archetype
+    record_run(Runtime(m, 2), slow, ticks=400)
+    a, b = content(fast), content(slow)
+    assert a.keys() == b.keys()
+    for key in a:
+        assert a[key] == b[key], key
+    assert schemas(fast) == schemas(slow)
