@@ -55,6 +55,13 @@ def _mission(
     return _load(mission, overrides, stubs)
 
 
+def _prestart_writer() -> None:
+    """A recording is coming: its writer process imports rerun while the mission loads."""
+    from ethogram.streams import prestart
+
+    prestart()
+
+
 def run(
     mission: Mission | str | Path,
     *,
@@ -70,9 +77,7 @@ def run(
     run is recorded to that ``.rrd`` file (see :mod:`ethogram.recording`).
     """
     if record is not None:
-        from ethogram.streams import prestart
-
-        prestart()  # the writer imports rerun while the mission loads
+        _prestart_writer()
     rt = Runtime(_mission(mission, overrides, stubs), seed)
     if record is None:
         return rt.run(ticks=ticks)
@@ -107,9 +112,7 @@ def learn(
     from ethogram.learner.session import Session
 
     if record is not None:
-        from ethogram.streams import prestart
-
-        prestart()  # the writer imports rerun while the mission loads
+        _prestart_writer()
     from ethogram.plugins import loaded_modules
 
     s = Session(

@@ -271,7 +271,6 @@ class RunRecorder:
         self.speeds = [a.spec.max_speed for a in self.world.agents]
         self.buffers = [_AgentBuffer() for _ in self.names]
         self.tick_offset = 0
-        self.scenario: int | None = None
         #: The runs the buffers hold: (first tick, scenario), in tick order.
         self._spans: list[tuple[int, int | None]] = []
         self._last_tick = -1
@@ -492,7 +491,6 @@ class RunRecorder:
             self.flush()
             self._spans = []
         self.tick_offset = tick_offset
-        self.scenario = scenario
         self._spans.append((tick_offset, scenario))
         self._tracks = [
             _Track(i, ag, c, b)

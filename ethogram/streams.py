@@ -150,12 +150,13 @@ def _columns(rr: Any, archetype: str, fields: dict[str, Any], partition: Any) ->
 
 def _apply(rr: Any, rec: Any, cmd: tuple, times: dict[int, tuple] | None = None) -> None:
     """Carry out one command on the ``RecordingStream`` ``rec``. ``times`` keeps the time
-    columns built for an index, which the commands of one batch share (one agent's rows)."""
+    columns built for an index, which the commands of one batch share (one agent's rows), by
+    the index's id; it holds the index too, so that id cannot pass to another object."""
     op = cmd[0]
     if op == "columns":
         _, path, index, archetype, fields, partition = cmd
         hit = times.get(id(index)) if times is not None else None
-        if hit is not None and hit[0] is index:
+        if hit is not None:
             indexes = hit[1]
         else:
             indexes = [rr.TimeColumn(name, **{kind: t}) for name, kind, t in index]
@@ -386,13 +387,13 @@ class ProcessSink(Sink):
         global _spare
         super().__init__(target)
         (self._proc, self._conn), _spare = _take_spare() or _start_writer(), None
-        self._conn.send(target)
         self._ready = False
         self._closed = False
         #: CPU seconds the writer spent writing (after opening the stream), known once closed.
         self.writer_cpu: float | None = None
         # Before multiprocessing's own exit handler stops daemon processes: finish the file.
         atexit.register(self.close)
+        self._send(target)
         if wait:
             self.wait_ready()
 
@@ -409,16 +410,22 @@ class ProcessSink(Sink):
             return
         reply = self._reply()
         if reply[0] == "error":
-            self._abandon()
-            raise RecordingError(f"cannot record: {reply[1]}")
+            raise self._failed("cannot record", reply)
         _, self.url, self.web_url = reply
         self._ready = True
 
-    def _failure(self) -> RecordingError:
-        """Why the writer stopped, if it said so."""
-        reply = self._reply() if self._conn.poll(5.0) else ("error", "no answer")
+    def _failed(self, what: str, reply: tuple) -> RecordingError:
+        """The writer said it failed (or ended): let it go, and say why."""
         self._abandon()
-        return RecordingError(f"the recording failed: {reply[1] if len(reply) > 1 else reply}")
+        return RecordingError(f"{what}: {reply[1]}")
+
+    def _send(self, message: Any) -> None:
+        try:
+            with _uninterrupted():
+                self._conn.send(message)
+        except OSError:  # the writer is gone: it may have said why
+            reply = self._reply() if self._conn.poll(5.0) else ("error", "no answer")
+            raise self._failed("the recording failed", reply) from None
 
     def flush(self) -> None:
         if self._closed:
@@ -428,25 +435,17 @@ class ProcessSink(Sink):
         batch, self._pending = self._pending, []
         if not self._ready and self._conn.poll():
             self.wait_ready()  # an early failure is reported now, not at the end
-        try:
-            with _uninterrupted():
-                self._conn.send(batch)
-        except OSError:
-            raise self._failure() from None
+        self._send(batch)
 
     def close(self) -> None:
         if self._closed:
             return
         self.flush()
         self.wait_ready()
-        try:
-            self._conn.send(None)
-        except OSError:
-            raise self._failure() from None
+        self._send(None)
         reply = self._reply()
         if reply[0] == "error":
-            self._abandon()
-            raise RecordingError(f"the recording failed: {reply[1]}")
+            raise self._failed("the recording failed", reply)
         # The file is complete: the writer exits on its own, and multiprocessing reaps it (at
         # the next process it starts, or at exit); waiting for its teardown costs ~7 ms.
         self._abandon(wait=False)
