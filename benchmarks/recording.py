@@ -73,7 +73,8 @@ def recorded(
     sink.wait_ready()
     writer = getattr(getattr(sink, "_proc", None), "pid", None)
     if PINNED and writer is not None:  # the writer on the other cores (it inherited our pin)
-        os.sched_setaffinity(writer, PINNED[1])
+        for thread in os.listdir(f"/proc/{writer}/task"):  # rerun's threads too
+            os.sched_setaffinity(int(thread), PINNED[1])
     setup = time.perf_counter() - t0
     ticks, k, offset = 0, 0, 0
     t, c = time.perf_counter(), time.process_time()
