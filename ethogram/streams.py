@@ -8,7 +8,9 @@ numpy arrays), and hand them to a :class:`Sink`:
 - :meth:`Sink.log` logs one archetype (static, or at the sink's current times);
 - :meth:`Sink.send_columns` sends many rows at once: an :data:`Index` (per timeline, the time of
   each row) and the archetype's fields as columns, optionally partitioned into rows of several
-  instances (``partition``: the number of instances of each row).
+  instances (``partition``: the number of instances of each row);
+- :meth:`Sink.derive` sends what a function builds into such columns from raw data: the
+  building happens where the stream lives.
 
 :func:`open_sink` starts a **writer process** that owns the ``RecordingStream`` (its file, a
 spawned viewer, a served gRPC endpoint and web viewer) and receives the commands through a pipe,
@@ -34,7 +36,7 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
@@ -103,6 +105,7 @@ def _archetype(rr: Any, name: str, fields: dict[str, Any]) -> Any:
 
 
 def _column(rr: Any, value: Any) -> Any:
+    """A field's value as rerun's archetypes take it (line strips as one Arrow array)."""
     if not isinstance(value, Strips):
         return value
     import pyarrow as pa
@@ -113,10 +116,10 @@ def _column(rr: Any, value: Any) -> Any:
     return pa.ListArray.from_arrays(pa.array(value.offsets, type=pa.int32()), inner, type=dtype)
 
 
-#: The component batch of each archetype field the recorders send in columns. A column built
-#: from it and the archetype's descriptor skips the archetype's own builder, which runs a
-#: converter for every optional field (measured: 0.06 ms a call against 0.006, on columns that
-#: cost 0.3 to 0.4 ms each to send). Fields not listed go through the archetype.
+#: The component batch of each archetype field the recorders send in columns. These columns
+#: are built as Arrow arrays here and handed to rerun's native layer, as ``send_columns`` does
+#: after converting and checking every field in Python (measured: 0.33 ms a call through
+#: ``send_columns``, against 0.12 ms). Fields not listed go through the archetype.
 _BATCHES = {
     ("Transform3D", "translation"): "Translation3DBatch",
     ("Arrows2D", "vectors"): "Vector2DBatch",
@@ -129,22 +132,61 @@ _BATCHES = {
     ("Scalars", "scalars"): "ScalarBatch",
     ("LineStrips2D", "strips"): "LineStrip2DBatch",
 }
-_descriptors: dict[tuple[str, str], Any] = {}
+#: Per archetype field: its component descriptor and Arrow type.
+_kinds: dict[tuple[str, str], tuple[Any, Any]] = {}
 
 
-def _columns(rr: Any, archetype: str, fields: dict[str, Any], partition: Any) -> list[Any]:
-    cls = getattr(rr, archetype)
-    if not all((archetype, f) in _BATCHES for f in fields):
-        built = cls.columns(**{k: _column(rr, v) for k, v in fields.items()})
-        return list(built.partition(partition) if partition is not None else built)
-    out = []
-    for f, v in fields.items():
-        key = (archetype, f)
-        d = _descriptors.get(key)
-        if d is None:
-            d = _descriptors[key] = getattr(cls, f"descriptor_{f}")()
-        col = rr.ComponentColumn(d, getattr(rr.components, _BATCHES[key])(_column(rr, v)))
-        out.append(col.partition(partition) if partition is not None else col)
+def _flat(rr: Any, key: tuple[str, str], value: Any) -> tuple[Any, Any]:
+    """One field's instances as a flat Arrow array of its component's type, and the field's
+    component descriptor."""
+    import pyarrow as pa
+
+    kind = _kinds.get(key)
+    if kind is None:
+        archetype, f = key
+        descriptor = getattr(getattr(rr, archetype), f"descriptor_{f}")()
+        kind = _kinds[key] = (descriptor, getattr(rr.components, _BATCHES[key])._ARROW_DATATYPE)
+    descriptor, dtype = kind
+    if isinstance(value, Strips):
+        return descriptor, _column(rr, value)
+    if pa.types.is_fixed_size_list(dtype):  # x, y (, z) per instance
+        flat = pa.array(np.ascontiguousarray(value, dtype=np.float32).ravel())
+        return descriptor, pa.FixedSizeListArray.from_arrays(flat, type=dtype)
+    return descriptor, pa.array(value, type=dtype)
+
+
+def _send_chunk(
+    rr: Any, rec: Any, path: str, timelines: dict, fields: dict, partition: Any
+) -> None:
+    """Send rows of components in columns at ``path``, each row ``partition`` instances (one
+    without it)."""
+    import pyarrow as pa
+    import rerun_bindings
+
+    components = {}
+    for key, value in fields.items():
+        descriptor, flat = _flat(rr, key, value)
+        if partition is None:
+            offsets = np.arange(len(flat) + 1, dtype=np.int32)
+        else:
+            offsets = np.zeros(len(partition) + 1, dtype=np.int32)
+            np.cumsum(partition, out=offsets[1:])
+        components[descriptor] = pa.ListArray.from_arrays(offsets, flat)
+    rerun_bindings.send_arrow_chunk(path, timelines, components, recording=rec.to_native())
+
+
+def _timelines(index: Index) -> dict[str, Any]:
+    """An index as rerun's native layer takes it (as ``rr.TimeColumn`` converts it)."""
+    import pyarrow as pa
+
+    out = {}
+    for name, kind, t in index:
+        if kind == "sequence":
+            out[name] = pa.array(t, pa.int64())
+        elif kind == "duration":
+            out[name] = pa.array((t * 1e9).astype("timedelta64[ns]"), pa.duration("ns"))
+        else:
+            out[name] = pa.array((t * 1e9).astype("datetime64[ns]"), pa.timestamp("ns"))
     return out
 
 
@@ -155,14 +197,25 @@ def _apply(rr: Any, rec: Any, cmd: tuple, times: dict[int, tuple] | None = None)
     op = cmd[0]
     if op == "columns":
         _, path, index, archetype, fields, partition = cmd
-        hit = times.get(id(index)) if times is not None else None
-        if hit is not None:
-            indexes = hit[1]
-        else:
-            indexes = [rr.TimeColumn(name, **{kind: t}) for name, kind, t in index]
-            if times is not None:
-                times[id(index)] = (index, indexes)
-        rec.send_columns(path, indexes=indexes, columns=_columns(rr, archetype, fields, partition))
+        if all((archetype, f) in _BATCHES for f in fields):
+            hit = times.get(id(index)) if times is not None else None
+            if hit is not None:
+                timelines = hit[1]
+            else:
+                timelines = _timelines(index)
+                if times is not None:
+                    times[id(index)] = (index, timelines)
+            keyed = {(archetype, f): v for f, v in fields.items()}
+            _send_chunk(rr, rec, path, timelines, keyed, partition)
+            return
+        built = getattr(rr, archetype).columns(**{k: _column(rr, v) for k, v in fields.items()})
+        columns = list(built.partition(partition) if partition is not None else built)
+        indexes = [rr.TimeColumn(name, **{kind: t}) for name, kind, t in index]
+        rec.send_columns(path, indexes=indexes, columns=columns)
+    elif op == "derive":
+        _, build, data = cmd
+        for path, index, archetype, fields, partition in build(data):
+            _apply(rr, rec, ("columns", path, index, archetype, fields, partition), times)
     elif op == "log":
         _, path, archetype, fields, static = cmd
         rec.log(path, _archetype(rr, archetype, fields), static=static)
@@ -331,6 +384,13 @@ class Sink:
         index = index if isinstance(index, list) else list(index)
         self._command(("columns", path, index, archetype, fields, partition))
 
+    def derive(self, build: Callable[[Any], Iterable[tuple]], data: Any) -> None:
+        """Send the columns ``build(data)`` makes, built where the stream lives (in a writer
+        process, off the simulation's core). ``build`` is a module-level function (it goes to
+        the writer by name) returning ``(path, index, archetype, fields, partition)`` per
+        :meth:`send_columns` call; ``data`` is picklable."""
+        self._command(("derive", build, data))
+
     def set_time(self, timeline: str, **time: Any) -> None:
         """The time of the following :meth:`log` calls on ``timeline`` (``sequence=``...)."""
         ((kind, value),) = time.items()
@@ -479,10 +539,23 @@ def _start_writer() -> tuple[Any, Any]:
 
     ctx = multiprocessing.get_context("fork")
     conn, child = ctx.Pipe()
+    _widen(conn, child)
     proc = ctx.Process(target=_write, args=(child, conn), name="ethogram-recorder", daemon=True)
     proc.start()
     child.close()
     return proc, conn
+
+
+def _widen(*ends: Any) -> None:
+    """Let a batch (about 0.4 MB for 2000 ticks of a two-agent run) fit in the pipe's buffers:
+    the owner hands it over and goes on instead of waiting for the writer to read it piece by
+    piece (1 ms a batch, measured). The kernel caps the size (``net.core.wmem_max``)."""
+    import socket
+
+    for end in ends:
+        with suppress(OSError), socket.socket(fileno=os.dup(end.fileno())) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 4 << 20)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
 
 
 def prestart() -> None:
