@@ -60,7 +60,7 @@ class Assemblage:
     ``(effect, params)`` made when the assemblage starts (see :meth:`enter`).
     """
 
-    __slots__ = ("_pairs", "aims", "effects", "keep", "labels", "last", "name")
+    __slots__ = ("_pairs", "aims", "effects", "labels", "name", "record")
 
     def __init__(
         self,
@@ -77,12 +77,11 @@ class Assemblage:
             (label, fn.marker) for label, fn, _ in kept if getattr(fn, "marker", None) is not None
         )
         self.effects = tuple(effects)
-        #: When set (a recording asks for it), :meth:`act` keeps each member's weighted vector of
-        #: the tick in :attr:`last`, flat (``[x0, y0, x1, y1, ...]``, floats only, so a recorder
-        #: can buffer them without creating objects), and observers see them without evaluating
-        #: anything twice.
-        self.keep = False
-        self.last: list[float] = []
+        #: While a recording follows the agent: the list :meth:`act` appends each member's
+        #: weighted vector to, every tick it runs (``x0, y0, x1, y1, ...``, unitless like the
+        #: sum; floats only, so the recorder buffers them without creating objects and nothing
+        #: is evaluated twice). ``None`` otherwise.
+        self.record: list[float] | None = None
 
     def enter(self, p: Percept) -> None:
         """Start running: request this assemblage's effects from the world."""
@@ -92,14 +91,13 @@ class Assemblage:
     def act(self, p: Percept) -> Vector:
         """The summed vector ``sum_i g_i V_i(p)`` (unitless: 1 is full speed)."""
         vx = vy = 0.0
-        if self.keep:
-            last = self.last
-            last.clear()
+        record = self.record
+        if record is not None:
             for fn, g in self._pairs:
                 x, y = fn(p)
                 x *= g
                 y *= g
-                last += (x, y)
+                record += (x, y)
                 vx += x
                 vy += y
             return (vx, vy)

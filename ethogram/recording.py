@@ -36,14 +36,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ethogram.streams import Sink, Strips, Target, open_sink
+from ethogram.streams import Index, Sink, Strips, Target, open_sink
 
 # The mission and world modules are imported where they are used: importing this module stays
 # cheap, so the command line can start a recording's writer before it loads a mission.
@@ -171,38 +172,63 @@ class _AgentBuffer:
 
     # Dense rows are flat lists of numbers: no object per row for the garbage collector to scan.
     # (Lists, not array.array: extending an array by a tuple is twice as slow, measured.)
-    #: per tick: tick, x, y, command x, y, how many schema vectors (or ONLY_POSITION,
-    #: ONLY_COMMAND: a row for one of the two)
+    #: per tick: x, y, command x, y, and where the tick's schema vectors end in ``comp`` and
+    #: its aim points in ``mark``
     rows: list[float] = field(default_factory=list)
-    comp: list[float] = field(default_factory=list)  # x, y of each schema vector
-    #: sparse (while aiming, and once when it stops): tick, how many aim points
-    aim: list[int] = field(default_factory=list)
-    mark: list[float] = field(default_factory=list)  # x, y of each aim point, from the agent
+    #: the running assemblage's weighted member vectors, x, y each, appended by the assemblage
+    #: itself (see :attr:`~ethogram.assemblages.Assemblage.record`); the same list throughout
+    comp: list[float] = field(default_factory=list)
+    #: stretches of consecutive ticks: their first tick, and their first row
+    stretches: list[int] = field(default_factory=list)
+    #: what :meth:`RunRecorder.end` adds: tick, ONLY_POSITION or ONLY_COMMAND, x, y
+    finals: list[float] = field(default_factory=list)
+    mark: list[float] = field(default_factory=list)  # x, y of each aim point (world)
+    #: ticks where the aim point is cleared whatever the rows say (a run's start, a death)
+    clears: list[int] = field(default_factory=list)
     label_ticks: list[int] = field(default_factory=list)  # sparse: on a state change
     labels: list[str] = field(default_factory=list)
     names_ticks: list[int] = field(default_factory=list)  # sparse: on an assemblage change
     names: list[tuple[str, ...]] = field(default_factory=list)
-    #: the path of each run in the buffer (x, y every trail_every ticks); the last is growing
+    #: the path of each run in the buffer (x, y every trail_every ticks, sampled from the rows
+    #: by :meth:`RunRecorder._sample`); the last is growing
     paths: list[list[float]] = field(default_factory=lambda: [[]])
     #: trail rows (every trail_rows ticks): tick, which path, how many of its points
     trail: list[int] = field(default_factory=list)
+    #: how many rows are in the trail already
+    sampled: int = 0
+    #: whether the row before the first one aimed (it was in the previous batch)
+    aimed_before: bool = False
 
     def trail_row(self, tick: int) -> None:
         self.trail += (tick, len(self.paths) - 1, len(self.paths[-1]) >> 1)
 
+    def take(self) -> _AgentBuffer:
+        """The rows so far, for a batch; this buffer starts afresh (see :meth:`clear`)."""
+        taken = replace(self, comp=self.comp[:], paths=[*self.paths[:-1], self.paths[-1][:]])
+        rows = self.rows
+        if rows:  # the next batch must know whether to clear the aim point at its first row
+            self.aimed_before = rows[-1] > (rows[-7] if len(rows) > ROW else 0)
+        self.clear()
+        return taken
+
     def clear(self) -> None:
-        """Start new columns (the sent ones may still be on their way: they are not reused);
-        the path under way stays (its run goes on)."""
-        for k in self.__dict__:
-            if k != "paths":
+        """Start new columns (the sent ones may still be on their way: they are not reused,
+        except ``comp``, which only ever goes out as a copy); the path under way stays (its run
+        goes on)."""
+        for k, v in self.__dict__.items():
+            if isinstance(v, list) and k not in ("paths", "comp"):
                 setattr(self, k, [])
+        del self.comp[:]
         self.paths = self.paths[-1:]
+        self.sampled = 0
 
 
-#: A dense row with a position and no command (the end of a run: the command stays).
-ONLY_POSITION = -1
-#: A dense row with a command and no position (a destroyed agent stops commanding).
-ONLY_COMMAND = -2
+#: Numbers in a dense row (see :attr:`_AgentBuffer.rows`).
+ROW = 6
+#: A final row with a position and no command (the end of a run: the command stays).
+ONLY_POSITION = 0
+#: A final row with a command and no position (a destroyed agent stops commanding).
+ONLY_COMMAND = 1
 
 
 class _Trigger:
@@ -221,7 +247,7 @@ class _Trigger:
 class _Track:
     """What :meth:`RunRecorder.on_tick` follows of one agent during a run, bound once."""
 
-    __slots__ = ("agent", "aiming", "buf", "controller", "index", "leaf", "log_seen", "state")
+    __slots__ = ("agent", "aims", "buf", "controller", "index", "leaf", "log_seen", "state")
 
     def __init__(self, index: int, agent: Any, controller: Any, buf: _AgentBuffer) -> None:
         self.index = index
@@ -230,8 +256,8 @@ class _Track:
         self.buf = buf
         self.state: str | None = None
         self.leaf: Any = None  # the running assemblage
+        self.aims: tuple = ()  # its members that can say where they aim
         self.log_seen = 0  # transitions of the controller's log already recorded
-        self.aiming = False
 
 
 class RunRecorder:
@@ -274,13 +300,12 @@ class RunRecorder:
         #: The runs the buffers hold: (first tick, scenario), in tick order.
         self._spans: list[tuple[int, int | None]] = []
         self._last_tick = -1
+        self._next_tick = -1  # the tick that continues the stretch under way
         self._pending = 0
-        #: Time columns built during a flush, by their ticks (agents share theirs).
-        self._indexes: dict[bytes, list[tuple[str, str, np.ndarray]]] = {}
         from ethogram.missions.fsa import FSA
 
-        for c in runtime.controllers:
-            _keep(c.behaviour)
+        #: Per agent, its assemblages: during a run they append their vectors to its buffer.
+        self._assemblages = [_assemblages(c.behaviour) for c in runtime.controllers]
         #: Per agent, whether an FSA runs it (its state timeline shows the top-level state).
         self._is_fsa = [isinstance(c.behaviour, FSA) for c in runtime.controllers]
         #: Per agent, the named triggers its behaviour can evaluate (the others never change).
@@ -487,10 +512,13 @@ class RunRecorder:
     def begin(self, tick_offset: int = 0, scenario: int | None = None) -> None:
         """Frame a run: its ticks start at ``tick_offset`` on the ``tick`` timeline (after the
         previous run's, or the buffers are flushed first)."""
+        for b in self.buffers:  # rows of a run that was not ended
+            self._sample(b)
         if tick_offset <= self._last_tick:  # the tick timeline goes back: a new batch
             self.flush()
             self._spans = []
         self.tick_offset = tick_offset
+        self._next_tick = -1
         self._spans.append((tick_offset, scenario))
         self._tracks = [
             _Track(i, ag, c, b)
@@ -507,10 +535,13 @@ class RunRecorder:
             for tr in triggers:
                 tr.last = None
         self._events_seen = 0
-        for b in self.buffers:  # no trail, no aim: a replay does not show the previous one's
+        for b, assemblages in zip(self.buffers, self._assemblages, strict=True):
+            for a in assemblages:
+                a.record = b.comp
+            # no trail, no aim: a replay does not show the previous one's
             b.paths.append([])
             b.trail_row(tick_offset)
-            b.aim += (tick_offset, 0)
+            b.clears.append(tick_offset)
         if scenario is not None:
             self._text(tick_offset, f"scenario {scenario}: replay starts", "INFO")
 
@@ -518,58 +549,44 @@ class RunRecorder:
         t = world.tick
         tick = t + self.tick_offset
         self._last_tick = tick
-        trail = t % self.trail_every == 0
+        if tick != self._next_tick:  # a new stretch of consecutive ticks: rows carry no tick
+            for live in self._live:
+                b = live[3]
+                b.stretches += (tick, len(b.rows) // ROW)
+        self._next_tick = tick + 1
         gone = False
         for tr, ag, c, b, triggers in self._live:
-            x = ag.x
-            y = ag.y
-            p = ag.percept
-            if c.started:
-                # The state, hence the running assemblage, changes only with a logged transition.
-                if tr.log_seen != len(c.log) or tr.leaf is None:
-                    self._state_changed(tr, tick)
-                leaf = tr.leaf
-                last = leaf.last
-                b.comp += last
-                b.rows += (tick, x, y, ag.cmd_x, ag.cmd_y, len(last) >> 1)
-                n = 0
-                if leaf.aims and ag.active:
-                    for _, mark in leaf.aims:
-                        pt = mark(p)
-                        if pt is not None:
-                            b.mark += (pt[0] - x, pt[1] - y)
-                            n += 1
-                if n:
-                    b.aim += (tick, n)
-                    tr.aiming = True
-                elif tr.aiming:  # it stopped aiming: clear the point
-                    b.aim += (tick, 0)
-                    tr.aiming = False
-            else:
-                b.rows += (tick, x, y, ag.cmd_x, ag.cmd_y, 0)
-            if trail:
-                b.paths[-1] += (x, y)
-                if t % self.trail_rows == 0:
-                    b.trail_row(tick)
-            # each trigger's value when evaluated this tick, kept when it changes
-            stamp = p.stamp
-            for tg, trig in triggers:
-                if tg._tick == stamp and tg._value is not trig.last:
-                    trig.last = v = tg._value
-                    trig.ticks.append(tick)
-                    trig.values.append(v)
+            # The state, hence the running assemblage, changes only with a logged transition.
+            if tr.log_seen != len(c.log) or tr.leaf is None:
+                self._state_changed(tr, tick)
+            if tr.aims and ag.active:
+                p = ag.percept
+                for mark in tr.aims:
+                    pt = mark(p)
+                    if pt is not None:
+                        b.mark += pt
+            # the position, the command; the schema vectors went to b.comp as the agent acted
+            b.rows += (ag.x, ag.y, ag.cmd_x, ag.cmd_y, len(b.comp), len(b.mark))
+            if triggers:  # each trigger's value when evaluated this tick, kept when it changes
+                stamp = ag.percept.stamp
+                for tg, trig in triggers:
+                    if tg._tick == stamp and tg._value is not trig.last:
+                        trig.last = v = tg._value
+                        trig.ticks.append(tick)
+                        trig.values.append(v)
             if not ag.alive:  # its trail ends here
                 gone = True
-                if not trail:
-                    b.paths[-1] += (x, y)
+                self._sample(b)
+                if t % self.trail_every:
+                    b.paths[-1] += (ag.x, ag.y)
                 b.trail_row(tick)
         if gone:
             self._live = [live for live in self._live if live[1].alive]
-        ev = world.events
-        while self._events_seen < len(ev):
-            e = ev[self._events_seen]
-            self._events_seen += 1
-            self._text(e.tick + self.tick_offset, _event_text(e), "WARN")
+        if self._events_seen != len(world.events):
+            ev = world.events
+            for e in ev[self._events_seen :]:
+                self._text(e.tick + self.tick_offset, _event_text(e), "WARN")
+            self._events_seen = len(ev)
         if world.objects:
             xy, n = self._obj_xy, 0
             for o in world.objects:
@@ -585,6 +602,8 @@ class RunRecorder:
     def _state_changed(self, tr: _Track, tick: int) -> None:
         """An agent made transitions (or started): log them, its new state and assemblage."""
         ag, c, b = tr.agent, tr.controller, tr.buf
+        if not c.started:  # it has not acted yet: no state, no assemblage
+            return
         log = c.log
         while tr.log_seen < len(log):
             tk, a, bb, g = log[tr.log_seen]
@@ -601,8 +620,39 @@ class RunRecorder:
         leaf = c.behaviour.leaf()
         if leaf is not tr.leaf:
             tr.leaf = leaf
+            tr.aims = tuple(mark for _, mark in leaf.aims)
             b.names_ticks.append(tick)
             b.names.append(leaf.labels)
+
+    def _sample(self, b: _AgentBuffer) -> None:
+        """Put the rows not sampled yet into the trail of the run under way: their position
+        every ``trail_every`` ticks of the run, a trail row every ``trail_rows`` ticks. (Done
+        when rows leave the buffer, and before a run's last point; not every tick.)"""
+        rows, every = b.rows, self.trail_every
+        n = len(rows) // ROW
+        st = b.stretches
+        for k in range(0, len(st), 2):  # each stretch of consecutive ticks
+            t0, r0 = st[k], st[k + 1]
+            r1 = st[k + 3] if k + 3 < len(st) else n
+            i = max(r0, b.sampled)
+            if i >= r1:
+                continue
+            run_tick = t0 + (i - r0) - self.tick_offset  # of row i, in the run
+            first = i + (-run_tick) % every
+            xs = rows[first * ROW : r1 * ROW : every * ROW]
+            ys = rows[first * ROW + 1 : r1 * ROW : every * ROW]
+            path = b.paths[-1]
+            done = len(path) >> 1
+            path += chain.from_iterable(zip(xs, ys, strict=True))
+            run_tick += first - i
+            for j in range(len(xs)):
+                if (run_tick + j * every) % self.trail_rows == 0:
+                    b.trail += (
+                        run_tick + j * every + self.tick_offset,
+                        len(b.paths) - 1,
+                        done + j + 1,
+                    )
+        b.sampled = n
 
     def _text(self, tick: int, text: str, level: str) -> None:
         self._log_rows[0].append(tick)
@@ -619,7 +669,8 @@ class RunRecorder:
         tick = (result.ticks if result is not None else self.world.tick) + self.tick_offset
         self._last_tick = tick
         for _, ag, _, b, _ in self._live:
-            b.rows += (tick, ag.x, ag.y, 0.0, 0.0, ONLY_POSITION)  # its command stays
+            b.finals += (tick, ONLY_POSITION, ag.x, ag.y)  # its command stays
+            self._sample(b)
             b.paths[-1] += (ag.x, ag.y)
             b.trail_row(tick)
         for tr in self._tracks:
@@ -627,134 +678,223 @@ class RunRecorder:
                 b = tr.buf
                 b.label_ticks.append(tick)
                 b.labels.append(f"{tr.agent.name}: destroyed")
-                b.rows += (tick, 0.0, 0.0, 0.0, 0.0, ONLY_COMMAND)  # nothing to command
-                b.aim += (tick, 0)
+                b.finals += (tick, ONLY_COMMAND, 0.0, 0.0)  # nothing to command
+                b.clears.append(tick)
         self._live = []
+        for assemblages in self._assemblages:  # runs not recorded record nothing
+            for a in assemblages:
+                a.record = None
         if result is not None:
             self._text(tick, f"{result.outcome}: {result.reason}", "INFO")
 
     # -- flushing ---------------------------------------------------------------------------
-    def _index(self, ticks: Sequence[int] | np.ndarray) -> list[tuple[str, str, np.ndarray]]:
-        """The time columns of buffered rows: ``tick``, ``sim_time`` (the tick in simulated
-        seconds) and, when learning, ``scenario`` (the run each tick belongs to).
-
-        All three grow with the tick, also across a learning session's replays, which follow one
-        another on every timeline. (A ``sim_time`` restarting with each replay would lay the
-        replays over each other on that timeline, and rerun ingests a column whose times go back
-        four times slower: 1 ms more per column of 2000 rows, measured.)"""
-        t = np.asarray(ticks, dtype=np.int64)
-        key = t.tobytes()  # agents alive together share their dense rows' ticks
-        if key in self._indexes:
-            return self._indexes[key]
-        idx = [("tick", "sequence", t), ("sim_time", "duration", t * self.world.dt)]
-        scenarios = [s[1] for s in self._spans]
-        if all(s is not None for s in scenarios):
-            starts = np.asarray([s[0] for s in self._spans], dtype=np.int64)
-            run = np.searchsorted(starts, t, side="right") - 1
-            idx.append(("scenario", "sequence", np.asarray(scenarios, dtype=np.int64)[run]))
-        self._indexes[key] = idx
-        return idx
-
-    def _send_dense(self, base: str, max_speed: float, b: _AgentBuffer) -> None:
-        """An agent's dense rows: its positions, commands and schema vectors."""
-        send = self.sink.send_columns
-        rows = np.array(b.rows, dtype=np.float64).reshape(-1, 6)
-        kind = rows[:, 5].astype(np.int64)
-        pos = rows[kind != ONLY_COMMAND]
-        if len(pos):
-            xyz = np.zeros((len(pos), 3), dtype=np.float32)  # rerun's own precision
-            xyz[:, :2] = pos[:, 1:3]
-            send(base, self._index(pos[:, 0].astype(np.int64)), "Transform3D", translation=xyz)
-        act = rows[kind != ONLY_POSITION][:, [0, 3, 4, 5]]
-        if not len(act):
-            return
-        act[act[:, 3] < 0, 3] = 0  # ONLY_COMMAND: no schema vectors
-        idx = self._index(act[:, 0].astype(np.int64))
-        # Vectors are drawn as the distance they would cover in ARROW_SECONDS.
-        cmd = (act[:, 1:3] * ARROW_SECONDS).astype(np.float32)
-        send(f"{base}/command", idx, "Arrows2D", vectors=cmd)
-        comp = np.asarray(b.comp, dtype=np.float64).reshape(-1, 2) * (max_speed * ARROW_SECONDS)
-        # a repulsion inside a safety margin is "infinite" (1e9): draw it at twice the top
-        # speed, so one arrow does not swallow the map
-        norm = np.hypot(comp[:, 0], comp[:, 1])
-        cap = 2 * max_speed * ARROW_SECONDS
-        big = norm > cap
-        comp[big] *= (cap / norm[big])[:, None]
-        send(
-            f"{base}/schemas",
-            idx,
-            "Arrows2D",
-            partition=act[:, 3].astype(np.int64),
-            vectors=comp.astype(np.float32),
-        )
-
     def flush(self) -> None:
-        """Send everything buffered, in columns."""
-        send = self.sink.send_columns
-        self._indexes = {}
-        for name, ms, b in zip(self.names, self.speeds, self.buffers, strict=True):
-            base = f"world/map/agents/{name}"
-            if b.rows:
-                self._send_dense(base, ms, b)
-            if b.aim:
-                aim = np.array(b.aim, dtype=np.int64).reshape(-1, 2)
-                mark = np.asarray(b.mark, dtype=np.float32).reshape(-1, 2)
-                send(
-                    f"{base}/aim",
-                    self._index(aim[:, 0]),
-                    "Points2D",
-                    partition=aim[:, 1],
-                    positions=mark,
-                )
-            if b.label_ticks:
-                send(f"{base}/body", self._index(b.label_ticks), "Points2D", labels=b.labels)
-            if b.names_ticks:
-                send(
-                    f"{base}/schemas",
-                    self._index(b.names_ticks),
-                    "Arrows2D",
-                    partition=np.asarray([len(n) for n in b.names], dtype=np.int64),
-                    labels=[n for names in b.names for n in names],
-                )
-            if b.trail:
-                rows = np.array(b.trail, dtype=np.int64).reshape(-1, 3)
-                strips, one = _prefix_strips(b.paths, rows[:, 1], rows[:, 2])
-                send(
-                    f"world/map/trails/{name}",
-                    self._index(rows[:, 0]),
-                    "LineStrips2D",
-                    partition=one,
-                    strips=strips,
-                )
-            b.clear()
-        for name, (ticks, states) in self._state_rows.items():
-            send(f"fsa/{name}", self._index(ticks), "StateChange", state=states)
-        self._state_rows = {}
+        """Hand everything buffered to the sink as it was captured; :func:`_run_columns` builds
+        the columns where the stream lives (in the writer process, by default: off the
+        simulation's core)."""
+        for b in self.buffers:
+            self._sample(b)
+        batch = _RunBatch(
+            dt=self.world.dt,
+            spans=self._spans,
+            agents=[
+                (name, ms, b.take())
+                for name, ms, b in zip(self.names, self.speeds, self.buffers, strict=True)
+            ],
+            states=self._state_rows,
+            triggers=[(t.key, t.ticks, t.values) for ts in self._triggers for t in ts if t.ticks],
+            log=self._log_rows,
+            objects=(self._obj_ticks, self._obj_n, self._obj_xy),
+        )
         for triggers in self._triggers:
             for trig in triggers:
-                if trig.ticks:
-                    values = ["true" if v else "false" for v in trig.values]
-                    send(
-                        f"triggers/{trig.key}", self._index(trig.ticks), "StateChange", state=values
-                    )
-                    trig.ticks, trig.values = [], []
-        ticks, texts, levels = self._log_rows
-        if ticks:
-            send("log", self._index(ticks), "TextLog", text=texts, level=levels)
+                trig.ticks, trig.values = [], []
+        self._state_rows = {}
         self._log_rows = ([], [], [])
-        if self._obj_ticks:
-            xy = np.asarray(self._obj_xy, dtype=np.float64).reshape(-1, 2)
-            send(
-                "world/map/objects",
-                self._index(self._obj_ticks),
-                "Points2D",
-                partition=np.asarray(self._obj_n, dtype=np.int64),
-                positions=xy,
-            )
-            self._obj_ticks, self._obj_n, self._obj_xy = [], [], []
+        self._obj_ticks, self._obj_n, self._obj_xy = [], [], []
+        self.sink.derive(_run_columns, batch)
         self._pending = 0
+        self._next_tick = -1  # the rows start afresh
         self._spans = self._spans[-1:]  # the run under way, if any
         self.sink.flush()
+
+
+@dataclass(frozen=True)
+class _RunBatch:
+    """What a :class:`RunRecorder` captured since its last flush, as it captured it."""
+
+    dt: float  # s per tick
+    spans: list[tuple[int, int | None]]  # the runs: (first tick, scenario)
+    agents: list[tuple[str, float, _AgentBuffer]]  # (name, max speed, rows)
+    states: dict[str, tuple[list[int], list[str]]]  # per agent: (ticks, top-level states)
+    triggers: list[tuple[str, list[int], list[bool]]]  # ("agent/TRIGGER", ticks, values)
+    log: tuple[list[int], list[str], list[str]]  # ticks, texts, levels
+    objects: tuple[list[int], list[int], list[float]]  # ticks, how many, x, y of each
+
+
+def _run_columns(batch: _RunBatch) -> list[tuple[str, Index, str, dict[str, Any], Any]]:
+    """The columns of a batch of runs: ``(path, index, archetype, fields, partition)`` per
+    :meth:`~ethogram.streams.Sink.send_columns` call."""
+    out: list[tuple[str, Index, str, dict[str, Any], Any]] = []
+    indexes: dict[bytes, Index] = {}
+    scenarios = [s[1] for s in batch.spans]
+    starts = np.asarray([s[0] for s in batch.spans], dtype=np.int64)
+
+    def index(ticks: Sequence[int] | np.ndarray) -> Index:
+        """The time columns of rows: ``tick``, ``sim_time`` (the tick in simulated seconds)
+        and, when learning, ``scenario`` (the run each tick belongs to).
+
+        All three grow with the tick, also across a learning session's replays, which follow
+        one another on every timeline. (A ``sim_time`` restarting with each replay would lay
+        the replays over each other on that timeline, and rerun ingests a column whose times go
+        back four times slower: 1 ms more per column of 2000 rows, measured.)"""
+        t = np.asarray(ticks, dtype=np.int64)
+        key = t.tobytes()  # agents alive together share their dense rows' ticks
+        if key not in indexes:
+            idx = [("tick", "sequence", t), ("sim_time", "duration", t * batch.dt)]
+            if scenarios and all(s is not None for s in scenarios):
+                run = np.searchsorted(starts, t, side="right") - 1
+                idx.append(("scenario", "sequence", np.asarray(scenarios, dtype=np.int64)[run]))
+            indexes[key] = idx
+        return indexes[key]
+
+    def send(path: str, idx: Index, archetype: str, partition: Any = None, **fields: Any) -> None:
+        out.append((path, idx, archetype, fields, partition))
+
+    for name, max_speed, b in batch.agents:
+        base = f"world/map/agents/{name}"
+        if b.rows or b.finals or b.clears:
+            _dense_columns(send, index, starts, base, max_speed, b)
+        if b.label_ticks:
+            send(f"{base}/body", index(b.label_ticks), "Points2D", labels=b.labels)
+        if b.names_ticks:
+            send(
+                f"{base}/schemas",
+                index(b.names_ticks),
+                "Arrows2D",
+                np.asarray([len(n) for n in b.names], dtype=np.int64),
+                labels=[n for names in b.names for n in names],
+            )
+        if b.trail:
+            rows = np.array(b.trail, dtype=np.int64).reshape(-1, 3)
+            strips, one = _prefix_strips(b.paths, rows[:, 1], rows[:, 2])
+            send(f"world/map/trails/{name}", index(rows[:, 0]), "LineStrips2D", one, strips=strips)
+    for name, (ticks, states) in batch.states.items():
+        send(f"fsa/{name}", index(ticks), "StateChange", state=states)
+    for key, ticks, values in batch.triggers:
+        send(
+            f"triggers/{key}",
+            index(ticks),
+            "StateChange",
+            state=["true" if v else "false" for v in values],
+        )
+    ticks, texts, levels = batch.log
+    if ticks:
+        send("log", index(ticks), "TextLog", text=texts, level=levels)
+    ticks, counts, xy = batch.objects
+    if ticks:
+        send(
+            "world/map/objects",
+            index(ticks),
+            "Points2D",
+            np.asarray(counts, dtype=np.int64),
+            positions=np.asarray(xy, dtype=np.float64).reshape(-1, 2),
+        )
+    return out
+
+
+def _dense_columns(
+    send: Callable[..., None],
+    index: Callable[[Any], Index],
+    starts: np.ndarray,
+    base: str,
+    max_speed: float,
+    b: _AgentBuffer,
+) -> None:
+    """An agent's dense rows: its positions, commands, schema vectors and aim points (``starts``:
+    the first tick of each run)."""
+    rows = _floats(b.rows).reshape(-1, ROW)
+    n = len(rows)
+    # each row's tick, from the stretches of consecutive ticks
+    first = np.asarray(b.stretches, dtype=np.int64).reshape(-1, 2)
+    lengths = np.diff(first[:, 1], append=n)
+    ticks = np.arange(n, dtype=np.int64) + np.repeat(first[:, 0] - first[:, 1], lengths)
+    _aim_column(send, index, starts, base, b, rows, ticks, first)
+    ends = rows[:, 4].astype(np.int64)  # where each row's schema vectors end
+    per_row = np.diff(ends, prepend=0)
+    comp = _floats(b.comp).reshape(-1, 2)
+    finals = np.asarray(b.finals, dtype=np.float64).reshape(-1, 4)
+    if len(finals):  # the rows end() added go in tick order among the others
+        kind = finals[:, 1]
+        at_end = finals[kind == ONLY_POSITION]
+        gone = finals[kind == ONLY_COMMAND]
+        pos_ticks = np.concatenate([ticks, at_end[:, 0].astype(np.int64)])
+        pos = np.concatenate([rows[:, :2], at_end[:, 2:]])
+        order = np.argsort(pos_ticks, kind="stable")
+        pos_ticks, pos = pos_ticks[order], pos[order]
+        act_ticks = np.concatenate([ticks, gone[:, 0].astype(np.int64)])
+        cmd = np.concatenate([rows[:, 2:4], np.zeros((len(gone), 2))])
+        per_row = np.concatenate([per_row, np.zeros(len(gone), dtype=np.int64)])
+        order = np.argsort(act_ticks, kind="stable")
+        act_ticks, cmd, per_row = act_ticks[order], cmd[order], per_row[order]
+        # the schema vectors stay in order: the added rows have none
+    else:
+        pos_ticks, pos, act_ticks, cmd = ticks, rows[:, :2], ticks, rows[:, 2:4]
+    if len(pos):
+        xyz = np.zeros((len(pos), 3), dtype=np.float32)  # rerun's own precision
+        xyz[:, :2] = pos
+        send(base, index(pos_ticks), "Transform3D", translation=xyz)
+    if not len(act_ticks):
+        return
+    idx = index(act_ticks)
+    # Vectors are drawn as the distance they would cover in ARROW_SECONDS.
+    send(f"{base}/command", idx, "Arrows2D", vectors=(cmd * ARROW_SECONDS).astype(np.float32))
+    comp = comp * (max_speed * ARROW_SECONDS)
+    # a repulsion inside a safety margin is "infinite" (1e9): draw it at twice the top speed,
+    # so one arrow does not swallow the map
+    norm = np.hypot(comp[:, 0], comp[:, 1])
+    cap = 2 * max_speed * ARROW_SECONDS
+    big = norm > cap
+    comp[big] *= (cap / norm[big])[:, None]
+    send(f"{base}/schemas", idx, "Arrows2D", per_row >> 1, vectors=comp.astype(np.float32))
+
+
+def _aim_column(
+    send: Callable[..., None],
+    index: Callable[[Any], Index],
+    starts: np.ndarray,
+    base: str,
+    b: _AgentBuffer,
+    rows: np.ndarray,
+    ticks: np.ndarray,
+    first: np.ndarray,
+) -> None:
+    """An agent's aim points, relative to it: a row each tick it aims, a clearing row when it
+    stops, at a run's start and at its death."""
+    points = np.diff(rows[:, 5].astype(np.int64), prepend=0) >> 1  # each row's aim points
+    aiming = points > 0
+    before = np.empty(len(rows), dtype=bool)
+    before[1:] = aiming[:-1]
+    # a run's first row follows no aiming; a batch's first row in mid-run may
+    before[first[:, 1]] = False
+    if len(first) and first[0, 1] == 0 and first[0, 0] not in starts:
+        before[0] = b.aimed_before
+    emit = aiming | before
+    mark = _floats(b.mark).reshape(-1, 2) - np.repeat(rows[:, :2], points, axis=0)
+    clears = np.asarray(b.clears, dtype=np.int64)
+    if not emit.any() and not len(clears):
+        return
+    at = np.concatenate([clears, ticks[emit]])
+    count = np.concatenate([np.zeros(len(clears), dtype=np.int64), points[emit]])
+    order = np.argsort(at, kind="stable")  # a clearing row first at the same tick
+    positions = mark.astype(np.float32)
+    send(f"{base}/aim", index(at[order]), "Points2D", count[order], positions=positions)
+
+
+def _floats(values: list[float]) -> np.ndarray:
+    """A list of floats as an array (``np.fromiter`` converts lists 2.7 times faster than
+    ``np.array``, measured)."""
+    return np.fromiter(values, dtype=np.float64, count=len(values))
 
 
 def _prefix_strips(
@@ -803,19 +943,20 @@ def _used_triggers(controller: Any) -> dict[str, Any]:
     return {n: t for n, t in controller.triggers.items() if id(t) in seen}
 
 
-def _keep(behaviour: Any) -> None:
-    """Ask every assemblage under a behaviour to keep its members' vectors."""
+def _assemblages(behaviour: Any) -> list[Any]:
+    """Every assemblage under a behaviour (an FSA's states, sub-FSAs, a Q coordinator's
+    actions), once each."""
     from ethogram.assemblages import Assemblage
     from ethogram.missions.fsa import FSA
 
     if isinstance(behaviour, Assemblage):
-        behaviour.keep = True
-    elif isinstance(behaviour, FSA):
-        for st in behaviour.states.values():
-            _keep(st.behaviour)
+        return [behaviour]
+    if isinstance(behaviour, FSA):
+        parts = [st.behaviour for st in behaviour.states.values()]
     else:
-        for a in getattr(behaviour, "actions", ()):
-            _keep(a)
+        parts = list(getattr(behaviour, "actions", ()))
+    found = {id(a): a for part in parts for a in _assemblages(part)}
+    return list(found.values())
 
 
 def _event_text(e: Any) -> str:

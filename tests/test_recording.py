@@ -160,6 +160,63 @@ def test_schema_vectors_and_the_intercept_point_are_recorded(run_rrd) -> None:
     assert any(len(m) == 1 for t, m in zip(ticks, marks, strict=True) if t > 10)
 
 
+def record_runs(path: Path, flush_every: int, runs: int = 6) -> None:
+    """Intercept scenarios back to back in one recording, in this process, flushed every
+    ``flush_every`` ticks."""
+    from ethogram.missions.runtime import Runtime
+    from ethogram.recording import RunRecorder, open_stream
+
+    rt = Runtime(ethogram.load("intercept", ["world.obstacles.field.coverage=0.1"]), 3)
+    sink = open_stream("batches", path, process=False)
+    rec = RunRecorder(sink, rt, flush_every=flush_every)
+    rec.static()
+    offset = 0
+    for k in range(runs):
+        rec.begin(offset)
+        result = rt.run(episode=k, observer=rec)
+        rec.end(result)
+        offset += result.ticks + 1
+    rec.flush()
+    sink.close()
+
+
+def test_batches_do_not_change_what_a_recording_holds(tmp_path: Path) -> None:
+    # Batches that cut runs anywhere (aiming, trails, the ticks of the rows carry over from one
+    # batch to the next) hold what one batch at the end holds.
+    from recordings import content
+
+    record_runs(tmp_path / "one.rrd", flush_every=10**9)
+    ticks, aims = column(tmp_path / "one.rrd", "/world/map/agents/mine/aim", "Points2D:positions")
+    # the first tick the mine stops aiming: a batch that starts there must clear the point
+    stop = next(
+        t for t, a, before in zip(ticks[1:], aims[1:], aims, strict=False) if before and not a
+    )
+    one = content(tmp_path / "one.rrd")
+    for every in (97, stop):
+        record_runs(tmp_path / f"{every}.rrd", flush_every=every)
+        many = content(tmp_path / f"{every}.rrd")
+        assert one.keys() == many.keys()
+        for key in one:
+            assert one[key] == many[key], (every, key)
+
+
+def test_assemblages_record_only_during_a_recorded_run() -> None:
+    from ethogram.missions.runtime import Runtime
+    from ethogram.recording import RunRecorder, _assemblages
+    from ethogram.streams import Sink, Target
+
+    rt = Runtime(ethogram.load("intercept"), 1)
+    rec = RunRecorder(Sink(Target("unused")), rt)
+    parts = [a for c in rt.controllers for a in _assemblages(c.behaviour)]
+    rec.begin()
+    assert all(a.record is not None for a in parts)
+    rec.end(rt.run(observer=rec))
+    assert all(a.record is None for a in parts)  # an unrecorded scenario pays nothing
+    kept = [len(b.comp) for b in rec.buffers]
+    rt.run(episode=1)
+    assert [len(b.comp) for b in rec.buffers] == kept
+
+
 def test_a_learning_recording_has_one_row_per_scenario_and_the_replays(tmp_path: Path) -> None:
     path = tmp_path / "learn.rrd"
     res = ethogram.learn(
