@@ -60,7 +60,7 @@ class Assemblage:
     ``(effect, params)`` made when the assemblage starts (see :meth:`enter`).
     """
 
-    __slots__ = ("_pairs", "aims", "effects", "labels", "name", "record")
+    __slots__ = ("_pairs", "aims", "effects", "gains", "labels", "name", "record")
 
     def __init__(
         self,
@@ -71,6 +71,7 @@ class Assemblage:
         self.name = name
         kept = [(label, fn, g) for label, fn, g in members if g != 0.0]
         self.labels = tuple(label for label, _, _ in kept)
+        self.gains = tuple(g for _, _, g in kept)
         self._pairs = tuple((fn, g) for _, fn, g in kept)
         #: The members that can say where they aim: ``(label, marker)`` (see :meth:`markers`).
         self.aims = tuple(
@@ -78,9 +79,9 @@ class Assemblage:
         )
         self.effects = tuple(effects)
         #: While a recording follows the agent: the list :meth:`act` appends each member's
-        #: weighted vector to, every tick it runs (``x0, y0, x1, y1, ...``, unitless like the
-        #: sum; floats only, so the recorder buffers them without creating objects and nothing
-        #: is evaluated twice). ``None`` otherwise.
+        #: vector to, every tick it runs, as the schema returned it (``x0, y0, x1, y1, ...``,
+        #: before the :attr:`gains`; floats only, so the recorder buffers them without creating
+        #: objects and nothing is evaluated twice). ``None`` otherwise.
         self.record: list[float] | None = None
 
     def enter(self, p: Percept) -> None:
@@ -94,12 +95,11 @@ class Assemblage:
         record = self.record
         if record is not None:
             for fn, g in self._pairs:
-                x, y = fn(p)
-                x *= g
-                y *= g
-                record += (x, y)
-                vx += x
-                vy += y
+                v = fn(p)
+                record += v
+                x, y = v
+                vx += g * x
+                vy += g * y
             return (vx, vy)
         for fn, g in self._pairs:
             x, y = fn(p)

@@ -175,8 +175,9 @@ class _AgentBuffer:
     #: per tick: x, y, command x, y, and where the tick's schema vectors end in ``comp`` and
     #: its aim points in ``mark``
     rows: list[float] = field(default_factory=list)
-    #: the running assemblage's weighted member vectors, x, y each, appended by the assemblage
-    #: itself (see :attr:`~ethogram.assemblages.Assemblage.record`); the same list throughout
+    #: the running assemblage's member vectors, x, y each, before their gains, appended by the
+    #: assemblage itself (see :attr:`~ethogram.assemblages.Assemblage.record`); the same list
+    #: throughout
     comp: list[float] = field(default_factory=list)
     #: stretches of consecutive ticks: their first tick, and their first row
     stretches: list[int] = field(default_factory=list)
@@ -188,7 +189,10 @@ class _AgentBuffer:
     label_ticks: list[int] = field(default_factory=list)  # sparse: on a state change
     labels: list[str] = field(default_factory=list)
     names_ticks: list[int] = field(default_factory=list)  # sparse: on an assemblage change
-    names: list[tuple[str, ...]] = field(default_factory=list)
+    names: list[tuple[str, ...]] = field(default_factory=list)  # its members' labels
+    gains: list[tuple[float, ...]] = field(default_factory=list)  # and their gains
+    #: the gains of the assemblage running before the first row (it started in a previous batch)
+    gains_before: tuple[float, ...] = ()
     #: the path of each run in the buffer (x, y every trail_every ticks, sampled from the rows
     #: by :meth:`RunRecorder._sample`); the last is growing
     paths: list[list[float]] = field(default_factory=lambda: [[]])
@@ -208,6 +212,8 @@ class _AgentBuffer:
         rows = self.rows
         if rows:  # the next batch must know whether to clear the aim point at its first row
             self.aimed_before = rows[-1] > (rows[-7] if len(rows) > ROW else 0)
+        if self.gains:  # and the gains of its first rows' assemblage
+            self.gains_before = self.gains[-1]
         self.clear()
         return taken
 
@@ -623,6 +629,7 @@ class RunRecorder:
             tr.aims = tuple(mark for _, mark in leaf.aims)
             b.names_ticks.append(tick)
             b.names.append(leaf.labels)
+            b.gains.append(leaf.gains)
 
     def _sample(self, b: _AgentBuffer) -> None:
         """Put the rows not sampled yet into the trail of the run under way: their position
@@ -822,7 +829,7 @@ def _dense_columns(
     _aim_column(send, index, starts, base, b, rows, ticks, first)
     ends = rows[:, 4].astype(np.int64)  # where each row's schema vectors end
     per_row = np.diff(ends, prepend=0)
-    comp = _floats(b.comp).reshape(-1, 2)
+    comp = _floats(b.comp).reshape(-1, 2) * _gains(b, ticks, per_row >> 1)[:, None]
     finals = np.asarray(b.finals, dtype=np.float64).reshape(-1, 4)
     if len(finals):  # the rows end() added go in tick order among the others
         kind = finals[:, 1]
@@ -857,6 +864,21 @@ def _dense_columns(
     big = norm > cap
     comp[big] *= (cap / norm[big])[:, None]
     send(f"{base}/schemas", idx, "Arrows2D", per_row >> 1, vectors=comp.astype(np.float32))
+
+
+def _gains(b: _AgentBuffer, ticks: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """The gain of each schema vector of the rows (``vectors``: how many each row has), from
+    the assemblage running at the row's tick."""
+    table = [b.gains_before, *b.gains]
+    width = max((len(g) for g in table), default=0)
+    gains = np.ones((len(table), max(width, 1)))
+    for k, g in enumerate(table):
+        gains[k, : len(g)] = g
+    leaf = np.searchsorted(np.asarray(b.names_ticks, dtype=np.int64), ticks, side="right")
+    row = np.repeat(np.arange(len(ticks)), vectors)
+    first = np.cumsum(vectors) - vectors  # each row's first vector
+    member = np.arange(len(row)) - first[row]
+    return gains[leaf[row], np.minimum(member, gains.shape[1] - 1)]
 
 
 def _aim_column(
