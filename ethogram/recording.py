@@ -24,10 +24,11 @@ Timelines: ``tick`` and ``sim_time`` (the tick in simulated seconds); ``scenario
 learning. A learning recording replays chosen scenarios in full (``first``, ``last``,
 ``every:N``, ``all``) one after another, on continuous ``tick`` and ``sim_time`` timelines.
 
-Cost: per-tick data is buffered in plain lists and sent in columns every ``flush_every`` ticks
-and at the end; static geometry is logged once. The recorders describe what to log as plain data
-to a :class:`~ethogram.streams.Sink`; by default a writer process builds rerun's columns and
-writes the file on another core (:mod:`ethogram.streams`, the module that talks to rerun). With
+Cost: per-tick data is captured in plain lists and handed over every ``flush_every`` ticks and at
+the end; static geometry is logged once. The recorders describe what to log as plain data to a
+:class:`~ethogram.streams.Sink`; by default a writer process builds the columns from the
+captured rows, hands them to rerun and writes the file on another core (:mod:`ethogram.streams`,
+the module that talks to rerun). With
 recording off no recorder exists and the tick does no recording work. A run interrupted by Ctrl-C
 flushes what it has, so the file stays readable.
 """
@@ -274,10 +275,12 @@ class RunRecorder:
     :meth:`end`.
     ``tick_offset`` places a run on a continuous tick timeline (a learning session's replays).
 
-    Per tick it only appends floats to lists; what changes rarely (state labels, the running
-    assemblage's member names, trigger values, the trail) is kept only when it changes, and
-    everything goes out in columns at :meth:`flush`: every ``flush_every`` ticks, and when the
-    owner of the recorder says so (at the end of a recorded run or session, or on Ctrl-C).
+    Per tick it only appends floats to lists (and, between :meth:`begin` and :meth:`end`, the
+    agents' assemblages append their members' vectors); what changes rarely (state labels, the
+    running assemblage's member names, trigger values) is kept only when it changes. At
+    :meth:`flush` (every ``flush_every`` ticks, and when the owner of the recorder says so: at
+    the end of a recorded run or session, or on Ctrl-C) the buffers go to the sink as captured,
+    and :func:`_run_columns` builds the columns where the stream lives.
 
     A trail is one entity per agent whose rows are the path so far (a point every
     ``trail_every`` ticks, a row every ``trail_rows`` ticks and at the end of the run): the
