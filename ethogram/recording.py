@@ -832,7 +832,9 @@ def _dense_columns(
     _aim_column(send, index, starts, base, b, rows, ticks, first)
     ends = rows[:, 4].astype(np.int64)  # where each row's schema vectors end
     per_row = np.diff(ends, prepend=0)
-    comp = _floats(b.comp).reshape(-1, 2) * _gains(b, ticks, per_row >> 1)[:, None]
+    # (a tick cut short by Ctrl-C may have left vectors no row refers to)
+    comp = _floats(b.comp[: ends[-1] if n else 0]).reshape(-1, 2)
+    comp *= _gains(b, ticks, per_row >> 1)[:, None]
     finals = np.asarray(b.finals, dtype=np.float64).reshape(-1, 4)
     if len(finals):  # the rows end() added go in tick order among the others
         kind = finals[:, 1]
@@ -905,7 +907,8 @@ def _aim_column(
     if len(first) and first[0, 1] == 0 and first[0, 0] not in starts:
         before[0] = b.aimed_before
     emit = aiming | before
-    mark = _floats(b.mark).reshape(-1, 2) - np.repeat(rows[:, :2], points, axis=0)
+    used = int(rows[-1, 5]) if len(rows) else 0  # (and aim points)
+    mark = _floats(b.mark[:used]).reshape(-1, 2) - np.repeat(rows[:, :2], points, axis=0)
     clears = np.asarray(b.clears, dtype=np.int64)
     if not emit.any() and not len(clears):
         return

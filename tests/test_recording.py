@@ -200,6 +200,32 @@ def test_batches_do_not_change_what_a_recording_holds(tmp_path: Path) -> None:
             assert one[key] == many[key], (every, key)
 
 
+def test_a_tick_cut_short_leaves_a_recording_of_the_ticks_before(tmp_path: Path) -> None:
+    # Ctrl-C between an agent's acting and the recorder's row: vectors and an aim point that no
+    # row refers to are left out, and the rest is written.
+    from recordings import content
+
+    from ethogram.missions.runtime import Runtime
+    from ethogram.recording import RunRecorder, open_stream
+
+    m = ethogram.load("intercept")
+    for name, cut in (("whole", False), ("cut", True)):
+        rt = Runtime(m, 1)
+        sink = open_stream(name, tmp_path / f"{name}.rrd", process=False)
+        rec = RunRecorder(sink, rt)
+        rec.static()
+        rec.begin()
+        result = rt.run(ticks=120, observer=rec)
+        if cut:  # what an assemblage and an aim had appended when the interrupt came
+            for b in rec.buffers:
+                b.comp += (0.5, 0.5, 1.0, 0.0)
+                b.mark += (10.0, 20.0)
+        rec.end(result)
+        rec.flush()
+        sink.close()
+    assert content(tmp_path / "whole.rrd") == content(tmp_path / "cut.rrd")
+
+
 def test_assemblages_record_only_during_a_recorded_run() -> None:
     from ethogram.missions.runtime import Runtime
     from ethogram.recording import RunRecorder, _assemblages
