@@ -167,24 +167,29 @@ def blueprint(
 
 
 # -- runs -----------------------------------------------------------------------------------------
+#: Numbers a recorder captures: a list while it appends, an array once taken for a batch.
+Floats = list[float] | np.ndarray
+
+
 @dataclass
 class _AgentBuffer:
     """One agent's buffered columns: dense per tick, or sparse (on change) where noted."""
 
     # Dense rows are flat lists of numbers: no object per row for the garbage collector to scan.
-    # (Lists, not array.array: extending an array by a tuple is twice as slow, measured.)
+    # (Lists, not array.array: extending an array by a tuple is twice as slow, measured.) They
+    # become arrays when taken for a batch (see take()).
     #: per tick: x, y, command x, y, and where the tick's schema vectors end in ``comp`` and
     #: its aim points in ``mark``
-    rows: list[float] = field(default_factory=list)
+    rows: Floats = field(default_factory=list)
     #: the running assemblage's member vectors, x, y each, before their gains, appended by the
     #: assemblage itself (see :attr:`~ethogram.assemblages.Assemblage.record`); the same list
     #: throughout
-    comp: list[float] = field(default_factory=list)
+    comp: Floats = field(default_factory=list)
     #: stretches of consecutive ticks: their first tick, and their first row
     stretches: list[int] = field(default_factory=list)
     #: what :meth:`RunRecorder.end` adds: tick, ONLY_POSITION or ONLY_COMMAND, x, y
     finals: list[float] = field(default_factory=list)
-    mark: list[float] = field(default_factory=list)  # x, y of each aim point (world)
+    mark: Floats = field(default_factory=list)  # x, y of each aim point (world)
     #: ticks where the aim point is cleared whatever the rows say (a run's start, a death)
     clears: list[int] = field(default_factory=list)
     label_ticks: list[int] = field(default_factory=list)  # sparse: on a state change
@@ -208,8 +213,16 @@ class _AgentBuffer:
         self.trail += (tick, len(self.paths) - 1, len(self.paths[-1]) >> 1)
 
     def take(self) -> _AgentBuffer:
-        """The rows so far, for a batch; this buffer starts afresh (see :meth:`clear`)."""
-        taken = replace(self, comp=self.comp[:], paths=[*self.paths[:-1], self.paths[-1][:]])
+        """The rows so far, for a batch, the dense ones as arrays (they pickle as one block, and
+        ``np.fromiter`` converts a list 2.7 times faster than ``np.array``, measured); this
+        buffer starts afresh (see :meth:`clear`)."""
+        taken = replace(
+            self,
+            rows=_floats(self.rows),
+            comp=_floats(self.comp),
+            mark=_floats(self.mark),
+            paths=[*self.paths[:-1], self.paths[-1][:]],
+        )
         rows = self.rows
         if rows:  # the next batch must know whether to clear the aim point at its first row
             self.aimed_before = rows[-1] > (rows[-7] if len(rows) > ROW else 0)
@@ -220,8 +233,8 @@ class _AgentBuffer:
 
     def clear(self) -> None:
         """Start new columns (the sent ones may still be on their way: they are not reused,
-        except ``comp``, which only ever goes out as a copy); the path under way stays (its run
-        goes on)."""
+        except ``comp``, which the assemblages hold and which goes out as a copy); the path under
+        way stays (its run goes on)."""
         for k, v in self.__dict__.items():
             if isinstance(v, list) and k not in ("paths", "comp"):
                 setattr(self, k, [])
@@ -773,7 +786,7 @@ def _run_columns(batch: _RunBatch) -> list[tuple[str, Index, str, dict[str, Any]
 
     for name, max_speed, b in batch.agents:
         base = f"world/map/agents/{name}"
-        if b.rows or b.finals or b.clears:
+        if len(b.rows) or b.finals or b.clears:
             _dense_columns(send, index, starts, base, max_speed, b)
         if b.label_ticks:
             send(f"{base}/body", index(b.label_ticks), "Points2D", labels=b.labels)
@@ -823,7 +836,7 @@ def _dense_columns(
 ) -> None:
     """An agent's dense rows: its positions, commands, schema vectors and aim points (``starts``:
     the first tick of each run)."""
-    rows = _floats(b.rows).reshape(-1, ROW)
+    rows = np.asarray(b.rows, dtype=np.float64).reshape(-1, ROW)
     n = len(rows)
     # each row's tick, from the stretches of consecutive ticks
     first = np.asarray(b.stretches, dtype=np.int64).reshape(-1, 2)
@@ -833,8 +846,7 @@ def _dense_columns(
     ends = rows[:, 4].astype(np.int64)  # where each row's schema vectors end
     per_row = np.diff(ends, prepend=0)
     # (a tick cut short by Ctrl-C may have left vectors no row refers to)
-    comp = _floats(b.comp[: ends[-1] if n else 0]).reshape(-1, 2)
-    comp *= _gains(b, ticks, per_row >> 1)[:, None]
+    comp = b.comp[: ends[-1] if n else 0].reshape(-1, 2) * _gains(b, ticks, per_row >> 1)[:, None]
     finals = np.asarray(b.finals, dtype=np.float64).reshape(-1, 4)
     if len(finals):  # the rows end() added go in tick order among the others
         kind = finals[:, 1]
@@ -908,7 +920,8 @@ def _aim_column(
         before[0] = b.aimed_before
     emit = aiming | before
     used = int(rows[-1, 5]) if len(rows) else 0  # (and aim points)
-    mark = _floats(b.mark[:used]).reshape(-1, 2) - np.repeat(rows[:, :2], points, axis=0)
+    mark = np.asarray(b.mark[:used], dtype=np.float64).reshape(-1, 2)
+    mark = mark - np.repeat(rows[:, :2], points, axis=0)
     clears = np.asarray(b.clears, dtype=np.int64)
     if not emit.any() and not len(clears):
         return
@@ -919,9 +932,11 @@ def _aim_column(
     send(f"{base}/aim", index(at[order]), "Points2D", count[order], positions=positions)
 
 
-def _floats(values: list[float]) -> np.ndarray:
-    """A list of floats as an array (``np.fromiter`` converts lists 2.7 times faster than
-    ``np.array``, measured)."""
+def _floats(values: Floats) -> np.ndarray:
+    """Floats as an array (``np.fromiter`` converts a list 2.7 times faster than ``np.array``,
+    measured)."""
+    if isinstance(values, np.ndarray):
+        return values
     return np.fromiter(values, dtype=np.float64, count=len(values))
 
 
