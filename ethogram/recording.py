@@ -225,7 +225,7 @@ class _AgentBuffer:
         )
         rows = self.rows
         if rows:  # the next batch must know whether to clear the aim point at its first row
-            self.aimed_before = rows[-1] > (rows[-7] if len(rows) > ROW else 0)
+            self.aimed_before = rows[-1] > (rows[-1 - ROW] if len(rows) > ROW else 0)
         if self.gains:  # and the gains of its first rows' assemblage
             self.gains_before = self.gains[-1]
         self.clear()

@@ -163,15 +163,15 @@ def _send_chunk(
     import pyarrow as pa
     import rerun_bindings
 
+    offsets = None
+    if partition is not None:
+        offsets = np.zeros(len(partition) + 1, dtype=np.int32)
+        np.cumsum(partition, out=offsets[1:])
     components = {}
     for key, value in fields.items():
         descriptor, flat = _flat(rr, key, value)
-        if partition is None:
-            offsets = np.arange(len(flat) + 1, dtype=np.int32)
-        else:
-            offsets = np.zeros(len(partition) + 1, dtype=np.int32)
-            np.cumsum(partition, out=offsets[1:])
-        components[descriptor] = pa.ListArray.from_arrays(offsets, flat)
+        row_ends = offsets if offsets is not None else np.arange(len(flat) + 1, dtype=np.int32)
+        components[descriptor] = pa.ListArray.from_arrays(row_ends, flat)
     rerun_bindings.send_arrow_chunk(path, timelines, components, recording=rec.to_native())
 
 
