@@ -2,9 +2,10 @@
 
 Wall time on a shared virtual machine moves by 10 % between invocations; instruction counts do
 not. This runs intercept (10 % obstacles) under ``valgrind --tool=cachegrind`` unrecorded and
-with a recorder whose sink keeps nothing (the capture only: what a recording asks of the
-simulation's process, before the writer process takes over), each for two lengths, and prints
-the difference per tick: instructions, first-level instruction- and data-cache misses.
+with a recorder whose sink pickles each batch, as the writer's pipe does, and drops it (what a
+recording asks of the simulation's process; the writer process does the rest), each for two
+lengths, and prints the difference per tick: instructions, first-level instruction- and
+data-cache misses.
 
     python benchmarks/instructions.py [--ticks 1000 5000]
 
@@ -20,6 +21,7 @@ import shutil
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
+from multiprocessing.reduction import ForkingPickler
 
 COUNTS = {"instructions": "I   refs", "I1 misses": "I1  misses", "D1 misses": "D1  misses"}
 
@@ -32,7 +34,8 @@ def drive(mode: str, ticks: int) -> None:
     from ethogram.streams import Sink, Target
 
     class Discard(Sink):
-        def flush(self) -> None:
+        def flush(self) -> None:  # what ProcessSink does, but the pipe
+            ForkingPickler.dumps(self._pending)
             self._pending = []
 
     rt = Runtime(ethogram.load("intercept", ["world.obstacles.field.coverage=0.1"]), 1)
