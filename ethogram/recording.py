@@ -759,6 +759,7 @@ def _run_columns(batch: _RunBatch) -> list[tuple[str, Index, str, dict[str, Any]
     """The columns of a batch of runs: ``(path, index, archetype, fields, partition)`` per
     :meth:`~ethogram.streams.Sink.send_columns` call."""
     out: list[tuple[str, Index, str, dict[str, Any], Any]] = []
+    _align(batch)
     indexes: dict[bytes, Index] = {}
     scenarios = [s[1] for s in batch.spans]
     starts = np.asarray([s[0] for s in batch.spans], dtype=np.int64)
@@ -824,6 +825,29 @@ def _run_columns(batch: _RunBatch) -> list[tuple[str, Index, str, dict[str, Any]
             positions=np.asarray(xy, dtype=np.float64).reshape(-1, 2),
         )
     return out
+
+
+def _align(batch: _RunBatch) -> None:
+    """Cut the parallel columns of each kind of row to the shortest, in place: a Ctrl-C between
+    two appends of one row leaves one longer than the other (vectors and aim points no row
+    refers to are left out where they are used)."""
+
+    def cut(*columns: list) -> None:
+        n = min(len(c) for c in columns)
+        for c in columns:
+            del c[n:]
+
+    for _, _, b in batch.agents:
+        cut(b.label_ticks, b.labels)
+        cut(b.names_ticks, b.names, b.gains)
+    for ticks, states in batch.states.values():
+        cut(ticks, states)
+    for _, ticks, values in batch.triggers:
+        cut(ticks, values)
+    cut(*batch.log)
+    ticks, counts, xy = batch.objects
+    cut(ticks, counts)
+    del xy[2 * sum(counts) :]
 
 
 def _dense_columns(

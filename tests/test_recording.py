@@ -201,8 +201,8 @@ def test_batches_do_not_change_what_a_recording_holds(tmp_path: Path) -> None:
 
 
 def test_a_tick_cut_short_leaves_a_recording_of_the_ticks_before(tmp_path: Path) -> None:
-    # Ctrl-C between an agent's acting and the recorder's row: vectors and an aim point that no
-    # row refers to are left out, and the rest is written.
+    # Ctrl-C between an agent's acting and the recorder's row, or between two appends of one
+    # sparse row: vectors, an aim point and half rows are left out, and the rest is written.
     from recordings import content
 
     from ethogram.missions.runtime import Runtime
@@ -220,6 +220,10 @@ def test_a_tick_cut_short_leaves_a_recording_of_the_ticks_before(tmp_path: Path)
             for b in rec.buffers:
                 b.comp += (0.5, 0.5, 1.0, 0.0)
                 b.mark += (10.0, 20.0)
+                b.label_ticks.append(result.ticks)  # a label's tick, not its text
+                b.names_ticks.append(result.ticks)
+            rec._triggers[0][0].ticks.append(result.ticks)
+            rec._log_rows[0].append(result.ticks)
         rec.end(result)
         rec.flush()
         sink.close()
