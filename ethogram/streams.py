@@ -332,6 +332,10 @@ def _write(conn: Any, owners_end: Any) -> None:
             times: dict[int, tuple] = {}
             for cmd in batch:
                 _apply(rr, rec, cmd, times)
+            # Have rerun encode and write the batch now, while the simulation goes on, rather
+            # than in up to 200 ms (its batcher's tick): closing then has only the last batch
+            # left to write (2 ms less, medians), and a viewer gets each batch at once.
+            rec.flush(timeout_sec=0.0)
     except BaseException as e:  # a command rerun refused: report it
         _finish(rec)
         tell("error", _describe(e))
