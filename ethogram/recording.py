@@ -956,11 +956,9 @@ def _aim_column(
     send(f"{base}/aim", index(at[order]), "Points2D", count[order], positions=positions)
 
 
-def _floats(values: Floats) -> np.ndarray:
-    """Floats as an array (``np.fromiter`` converts a list 2.7 times faster than ``np.array``,
-    measured)."""
-    if isinstance(values, np.ndarray):
-        return values
+def _floats(values: list[float]) -> np.ndarray:
+    """A list of floats as an array (``np.fromiter`` converts a list 2.7 times faster than
+    ``np.array``, measured)."""
     return np.fromiter(values, dtype=np.float64, count=len(values))
 
 
