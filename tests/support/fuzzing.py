@@ -408,6 +408,7 @@ OPS = (
     "legal",
     "legal",
     "legal",
+    "body",
 )
 
 
@@ -444,6 +445,8 @@ def _mutate(draw: st.DrawFn, doc: Any) -> tuple[Any, str]:
             choices = _legal_extremes(doc, path)
             if choices:
                 return put(doc, path, draw(st.sampled_from(choices))), f"legal {_dotted(path, 1)}"
+    if op == "body" and isinstance(doc, dict):
+        return _body(draw, doc)
     if op == "retype":
         return put(doc, path, copy.deepcopy(draw(st.sampled_from(ODD)))), f"retype {where}"
     if op == "rename" and isinstance(value, str):
@@ -464,6 +467,29 @@ def _mutate(draw: st.DrawFn, doc: Any) -> tuple[Any, str]:
         k = draw(st.sampled_from([2, 3, 10, 100]))
         return put(doc, path, [copy.deepcopy(v) for v in value] * k), f"grow {where} x{k}"
     return put(doc, path, draw(st.sampled_from(EXTREMES))), f"number {where}"
+
+
+def _body(draw: st.DrawFn, doc: dict[str, Any]) -> tuple[Any, str]:
+    """The same mission on another body: the IR-SIM world, and/or one agent on a differential
+    base (sometimes with extreme turn rate or acceleration)."""
+    what = draw(st.sampled_from(["irsim", "differential", "both"]))
+    done = []
+    world = doc.get("world")
+    if what != "differential" and isinstance(world, dict):
+        world["backend"] = "irsim"
+        done.append("world.backend=irsim")
+    agents = doc.get("agents")
+    if what != "irsim" and isinstance(agents, dict) and agents:
+        name = draw(st.sampled_from(sorted(map(str, agents))))
+        agent = agents.get(name)
+        if isinstance(agent, dict):
+            agent["drive"] = "differential"
+            done.append(f"agents.{name}.drive=differential")
+            for key in ("turn_rate", "acceleration"):
+                if draw(st.integers(0, 2)) == 0:
+                    agent[key] = draw(st.sampled_from(EXTREMES))
+                    done.append(f"agents.{name}.{key}={agent[key]!r}")
+    return doc, "body " + (", ".join(done) or "unchanged")
 
 
 @st.composite
