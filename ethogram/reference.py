@@ -217,9 +217,59 @@ def generated_sections() -> dict[str, str]:
     }
 
 
+def _origin(reg: Any, name: str) -> str:
+    origin = reg.source(name)
+    return "" if origin == "ethogram" else f"*From {origin}.*\n"
+
+
+def _coordinator_docs() -> str:
+    """Every coordinator kind: what it is and the keys of its ``learn.learners`` entry."""
+    import ethogram.missions.model  # noqa: F401  (registers QLearning)
+    from ethogram.missions.coordinators import COORDINATORS
+
+    out = [
+        "A `learn.learners` entry names its kind with `use:` (default `QLearning`); the FSA "
+        "is the hand-drawn coordinator every agent runs otherwise.\n"
+    ]
+    for name in COORDINATORS.names():
+        kind = COORDINATORS.get(name)
+        out.append(f"### `{name}`\n")
+        if o := _origin(COORDINATORS, name):
+            out.append(o)
+        summary = kind.summary.strip().rstrip(".")
+        out.append(summary[:1].upper() + summary[1:] + ".\n")
+        if kind.params is None:
+            out.append("Drawn in `fsa:`; no `learn.learners` entry.\n")
+            continue
+        out.append(f"Keys of an entry with `use: {name}`:\n")
+        out.append(model_table(kind.params) + "\n")
+    return "\n".join(out)
+
+
+def _world_docs() -> str:
+    """Every world backend: what it is, what it needs, and whether it can run here."""
+    from ethogram.sim.port import WORLDS
+
+    out = [
+        "`world.backend` names the world a mission runs in (default `pymunk`; docs/robots.md).\n",
+        "| backend | what it is | needs | here |",
+        "|---|---|---|---|",
+    ]
+    for name in WORLDS.names():
+        w = WORLDS.get(name)
+        origin = WORLDS.source(name)
+        what = w.summary + ("" if origin == "ethogram" else f" (from {origin})")
+        needs = "nothing (core)" if w.requires is None else f"`{w.install or w.requires}`"
+        why = w.missing() if w.requires is not None else None
+        here = "available" if why is None else "not available: " + why.split(", which ", 1)[-1]
+        out.append(f"| `{name}` | {what} | {needs} | {here} |")
+    return "\n".join(out) + "\n"
+
+
 def library_reference() -> str:
-    """Every motor schema, trigger and assemblage registered now, plugins' included (with their
-    source), as Markdown: what ``ethogram reference`` prints."""
+    """Every motor schema, trigger, assemblage, coordinator kind and world backend registered
+    now, plugins' included (with their source), as Markdown: what ``ethogram reference``
+    prints."""
     from ethogram.assemblages import ASSEMBLAGES, SCHEMAS, Effects
     from ethogram.triggers import TRIGGERS
 
@@ -231,6 +281,10 @@ def library_reference() -> str:
     ):
         parts.append(f"## {title}\n")
         parts.append(_entry_docs(reg.names(), reg.get, "###", skip, reg.source))
+    parts.append("## Coordinators\n")
+    parts.append(_coordinator_docs())
+    parts.append("## World backends\n")
+    parts.append(_world_docs())
     return "\n".join(parts)
 
 

@@ -21,6 +21,7 @@ from pydantic import (
     Discriminator,
     Field,
     Tag,
+    ValidationInfo,
     WithJsonSchema,
     create_model,
     field_validator,
@@ -155,18 +156,16 @@ class AgentModel(Strict):
         unit="m/s^2",
     )
 
-    @model_validator(mode="after")
-    def _differential_only(self) -> AgentModel:
-        if self.drive == "holonomic":
-            extra = sorted({"turn_rate", "acceleration"} & self.model_fields_set)
-            if extra:
-                raise ValueError(
-                    f"{' and '.join(extra)} limit{'' if len(extra) > 1 else 's'} a differential "
-                    "base: add 'drive: differential', or remove "
-                    f"{'them' if len(extra) > 1 else 'it'} (a holonomic base moves along any "
-                    "command at once)"
-                )
-        return self
+    @field_validator("turn_rate", "acceleration")
+    @classmethod
+    def _differential_only(cls, v: float, info: ValidationInfo) -> float:
+        # only a value the file gives is checked (defaults are not validated), at its own key
+        if info.data.get("drive") == "holonomic":
+            raise ValueError(
+                f"{info.field_name} limits a differential base: add 'drive: differential', or "
+                "remove it (a holonomic base moves along any command at once)"
+            )
+        return v
 
 
 class FieldModel(Strict):

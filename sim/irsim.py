@@ -21,13 +21,16 @@ them:
   boxes are set wide enough that IR-SIM never clips what ethogram already limited.
 - **Obstacles near a point**: from IR-SIM's own obstacle geometry (shapely; a circle is a
   64-gon there), through a shapely ``STRtree``, nearest points by ``shapely.shortest_line``.
-- **Contacts**: ``collision_mode: unobstructed`` (IR-SIM's default, ``stop``, freezes a robot
-  for good at its first touch): bodies may overlap obstacles, walls and each other; nothing
-  pushes back. Each touch that begins is an event ``collision`` (``with``: what it touched),
-  so a run says how often its agents hit something.
-- **Not used**: ``mass``, ``traction`` and ``world.substeps`` (IR-SIM's bodies take the
-  commanded velocity at once, integrated once per tick); ``walls: false`` leaves the world
-  open (IR-SIM does not keep bodies inside its bounds).
+- **Contacts**: IR-SIM's ``collision_mode: contact`` (its rigid-body contacts): the
+  obstacles, the walls among them, are immovable, so a body that drives into one stops at its
+  surface or slides along it, as in pymunk; agents push each other by their ``mass``. Each
+  robot's ground ``friction`` is ``traction / (mass * g)``, so its speed changes by at most
+  ``traction / mass`` m/s^2, as pymunk's drive of ``traction`` newtons allows. (IR-SIM's
+  default, ``stop``, freezes a robot for good at its first touch; ``unobstructed`` lets
+  bodies pass through obstacles.) Each touch that begins is an event ``collision`` (``with``:
+  what it touched), so a run says how often its agents hit something.
+- **Not used**: ``world.substeps`` (IR-SIM integrates once per tick); ``walls: false`` leaves
+  the world open (IR-SIM does not keep bodies inside its bounds).
 - **Destroyed agents** are made static and unobstructed in place (deleting objects would
   renumber IR-SIM's lists); :meth:`reset` restores them and IR-SIM's initial states.
 
@@ -57,6 +60,10 @@ __all__ = ["IrsimWorld", "scene"]
 IRSIM_VERSION = "2.12"
 
 _NONE: frozenset[str] = frozenset()
+
+#: IR-SIM's ``gravity`` (m/s^2, its default): with a robot's friction it caps the robot's
+#: change of speed at ``friction * GRAVITY`` per second in ``collision_mode: contact``.
+GRAVITY = 9.81
 
 
 def _irsim() -> Any:
@@ -128,6 +135,8 @@ def scene(spec: WorldSpec, statics: tuple[Any, ...]) -> dict[str, Any]:
                 "goal": [a.start[0], a.start[1], a.heading],
                 "vel_max": vmax,
                 "vel_min": [-v for v in vmax],
+                "mass": a.mass,
+                "friction": a.traction / (a.mass * GRAVITY),
             }
         )
     return {
@@ -135,7 +144,8 @@ def scene(spec: WorldSpec, statics: tuple[Any, ...]) -> dict[str, Any]:
             "width": float(w),
             "height": float(h),
             "step_time": spec.dt,
-            "collision_mode": "unobstructed",
+            "collision_mode": "contact",
+            "gravity": GRAVITY,
         },
         "robot": robots,
         "obstacle": [_obstacle(ob) for ob in statics],
@@ -269,7 +279,10 @@ class IrsimWorld(World):
             if not ag.alive:
                 continue
             r = ag.robot  # type: ignore[attr-defined]
-            now = frozenset(self._what(o) for o in r.collision_obj) if r.collision else _NONE
+            c = r.contact
+            now = frozenset(self._what(o) for o in c.partners) if c.in_contact else _NONE
+            if r.collision:  # an overlap the contact solver left (a pass through a corner)
+                now = now | {self._what(o) for o in r.collision_obj}
             new = now - ag.touching  # type: ignore[attr-defined]
             if new:
                 self._event(ag, "collision", **{"with": sorted(new)})

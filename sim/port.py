@@ -32,8 +32,10 @@ a simulator's geometry, a laser scan.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.util
+import io
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
@@ -169,19 +171,29 @@ class WorldKind:
     install: str | None = None
 
     def missing(self) -> str | None:
-        """Why this backend cannot run here (its module is not installed), or ``None``."""
+        """Why this backend cannot run here, or ``None``: its module is not installed, or it
+        is but its import fails (a broken install: a dependency missing, a version that does
+        not fit). The module is imported to find out (once per process, its prints to stdout
+        swallowed), so a broken install is found where the mission names it, not as a
+        traceback when the world is built."""
         if self.requires is None:
             return None
+        how = f": {self.install}" if self.install else ""
         try:
             found = importlib.util.find_spec(self.requires) is not None
         except (ImportError, ValueError):
             found = False
-        if found:
+        if not found:
+            return (
+                f"the world backend '{self.name}' needs the module '{self.requires}', which "
+                f"is not installed{how}"
+            )
+        fault = _import_fault(self.requires)
+        if fault is None:
             return None
-        how = f": {self.install}" if self.install else ""
         return (
             f"the world backend '{self.name}' needs the module '{self.requires}', which is "
-            f"not installed{how}"
+            f"installed but cannot be imported ({fault}){how}"
         )
 
     def load(self) -> Callable[..., Any]:
@@ -197,6 +209,22 @@ class WorldKind:
         for part in attr.split("."):
             obj = getattr(obj, part)
         return obj  # type: ignore[no-any-return]
+
+
+_IMPORTED: dict[str, str | None] = {}
+
+
+def _import_fault(module: str) -> str | None:
+    """Why importing ``module`` fails (``Type: message``, one line), or ``None`` (it imports);
+    tried once per process."""
+    if module not in _IMPORTED:
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                importlib.import_module(module)
+            _IMPORTED[module] = None
+        except Exception as e:  # any fault of a broken install is the answer, not a crash
+            _IMPORTED[module] = " ".join(f"{type(e).__name__}: {e}".split())[:300]
+    return _IMPORTED[module]
 
 
 #: The world backends by name: ``world.backend`` in a mission file names one.

@@ -119,6 +119,14 @@ def test_plugin_entries_get_the_built_ins_checks_and_docs(site: Path, orbit: Pat
         in (r.stdout)
     )
     assert "### `circle`" in r.stdout and "### `Circle`" in r.stdout
+    # the coordinator kinds, a plugin's with its keys and source, and the world backends
+    coordinators = r.stdout.split("## Coordinators\n", 1)[1].split("## World backends\n")[0]
+    assert "### `FSA`" in coordinators and "### `QLearning`" in coordinators
+    softmax = coordinators.split("### `Softmax`\n", 1)[1]
+    assert softmax.startswith("\n*From plugin 'demo'")
+    assert "| `temperature` | number (> 0, <= 10^12) |  | 1 | the softmax temperature" in softmax
+    worlds = r.stdout.split("## World backends\n", 1)[1]
+    assert "| `pymunk` |" in worlds and "| `irsim` |" in worlds
     r = ethogram(site, "schema", cwd=orbit.parent)
     assert "AfterTicksTrigger" in json.loads(r.stdout)["$defs"]
 

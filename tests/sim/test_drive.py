@@ -152,16 +152,21 @@ def test_a_differential_run_is_deterministic(tmp_path: Path) -> None:
     assert rt.run().as_dict() == a.as_dict()  # a reset world replays the fresh one
 
 
-def test_limits_without_a_differential_drive_are_an_error_at_the_agent(tmp_path: Path) -> None:
+def test_limits_without_a_differential_drive_are_an_error_at_each_key(tmp_path: Path) -> None:
     text = MISSION.replace("    drive: differential\n", "")
     with pytest.raises(MissionError) as e:
         _mission(tmp_path, text)
     lines = str(e.value).splitlines()
-    assert any(
-        "drive.yaml:8:5: error: agents.rover: acceleration and turn_rate limit a differential "
-        "base: add 'drive: differential'" in line
-        for line in lines
-    ), lines
+    for where, key, value in (("11:16", "turn_rate", 45), ("12:19", "acceleration", 0.5)):
+        assert any(
+            line.endswith(
+                f"drive.yaml:{where}: error: agents.rover.{key}: {key} limits a differential base: "
+                "add 'drive: differential', or remove it (a holonomic base moves along any command "
+                f"at once), found {value}"
+            )
+            for line in lines
+        ), lines
+    assert not any("error: agents.rover:" in line for line in lines), lines
 
 
 def test_an_unknown_drive_is_an_error_with_the_choices(tmp_path: Path) -> None:

@@ -96,19 +96,58 @@ fsa:
 
 
 @pytest.mark.parametrize("drive", ["holonomic", "differential"])
-def test_a_body_that_touches_an_obstacle_is_an_event(tmp_path: Path, drive: str) -> None:
+def test_a_body_stops_at_an_obstacle_as_in_pymunk_and_the_touch_is_an_event(
+    tmp_path: Path, drive: str
+) -> None:
     f = tmp_path / "bump.yaml"
     f.write_text(MISSION.replace("DRIVE", drive))
     r = Runtime(ethogram.load(f)).run()
     hits = [e for e in r.events if e["kind"] == "collision"]
     assert hits and hits[0]["with"] == ["obstacle"] and hits[0]["agent"] == "rover"
-    # IR-SIM's unobstructed mode lets it through: it still gets there
+    # driven straight at the disc (centre 15, radius 2) with no avoidance, the rover (radius
+    # 0.5) stops at its surface and never gets there, in IR-SIM as in pymunk
+    ours = Runtime(ethogram.load(f, ["world.backend=pymunk"])).run()
+    for res in (r, ours):
+        assert res.outcome == "timeout" and res.agents["rover"].final_state == "GO"
+        x, y = res.agents["rover"].position
+        assert x == pytest.approx(12.5, abs=0.05) and y == pytest.approx(10.0, abs=0.05)
+
+
+def test_a_body_slides_around_an_obstacle_it_meets_off_centre(tmp_path: Path) -> None:
+    f = tmp_path / "bump.yaml"
+    f.write_text(MISSION.replace("DRIVE", "holonomic").replace("[25, 10]", "[25, 11.5]"))
+    r = Runtime(ethogram.load(f)).run()
+    assert any(e["kind"] == "collision" for e in r.events)
     assert r.agents["rover"].final_state == "DONE"
+
+
+def test_agents_push_each_other_instead_of_overlapping(tmp_path: Path) -> None:
+    text = MISSION.replace("DRIVE", "holonomic").replace(
+        "    fsa: go\n",
+        "    fsa: go\n  other:\n    start: [25, 10]\n    mass: 1000\n    fsa: stay\n",
+        1,
+    )
+    text += "  stay:\n    start: STAY\n    states:\n      STAY: {run: null, final: true}\n"
+    text = text.replace("discs: [{at: [15, 10], radius: 2}]", "discs: []")
+    f = tmp_path / "bump.yaml"
+    f.write_text(text)
+    rt = Runtime(ethogram.load(f))
+    gaps: list[float] = []
+
+    class Obs:
+        def on_tick(self, world: World) -> None:
+            (ax, ay), (bx, by) = (a.position for a in world.agents)
+            gaps.append(math.hypot(ax - bx, ay - by))
+
+    r = rt.run(observer=Obs())
+    assert any(e["kind"] == "collision" and e["with"] == ["other"] for e in r.events)
+    assert min(gaps) > 2 * 0.5 - 0.05  # the rover drives into the heavy one and stops there
 
 
 def test_a_differential_agent_in_irsim_turns_within_its_turn_rate(tmp_path: Path) -> None:
     f = tmp_path / "bump.yaml"
-    f.write_text(MISSION.replace("DRIVE", "differential\n    turn_rate: 30\n    heading: 90"))
+    text = MISSION.replace("DRIVE", "differential\n    turn_rate: 30\n    heading: 90")
+    f.write_text(text.replace("[{at: [15, 10], radius: 2}]", "[]"))  # nothing in its way
     rt = Runtime(ethogram.load(f))
     headings: list[float] = []
 

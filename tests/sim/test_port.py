@@ -121,20 +121,53 @@ def test_a_backend_whose_module_is_missing_says_how_to_install_it() -> None:
         WORLDS.unregister("faraway")
 
 
-@pytest.mark.skipif(
-    WORLDS.get("irsim").missing() is None, reason="ir-sim is installed: nothing is missing"
+HIDE_IRSIM = (
+    "import sys; sys.modules['irsim'] = None; from ethogram.cli import main; "
+    "sys.exit(main(sys.argv[1:]))"
 )
-def test_irsim_without_the_extra_is_a_clear_error_exit_2(tmp_path: Path) -> None:
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", ["run", "validate"])
+def test_irsim_without_the_extra_is_one_line_exit_2(tmp_path: Path, command: str) -> None:
+    # the module is hidden from this process (as where the extra was never installed)
+    r = subprocess.run(
+        [sys.executable, "-c", HIDE_IRSIM, command, "intercept", "--set", "world.backend=irsim"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=HANG_S,
+    )
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.splitlines()
+    assert lines[0] == (
+        "--set world.backend=irsim: error: world.backend: found 'irsim': the world backend "
+        "'irsim' needs the module 'irsim', which is not installed: pip install 'ethogram[irsim]'"
+    )
+    assert lines[1:] == ([] if command == "run" else ["intercept: 1 error"])
+
+
+@pytest.mark.slow
+def test_a_broken_irsim_install_is_one_line_exit_2(tmp_path: Path) -> None:
+    # an 'irsim' that is found but whose import fails (a dependency of it missing)
+    (tmp_path / "shadow" / "irsim").mkdir(parents=True)
+    (tmp_path / "shadow" / "irsim" / "__init__.py").write_text("import loguru_gone_missing\n")
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "shadow")}
     r = subprocess.run(
         [sys.executable, "-m", "ethogram", "run", "intercept", "--set", "world.backend=irsim"],
         cwd=tmp_path,
         capture_output=True,
         text=True,
         timeout=HANG_S,
+        env=env,
     )
-    assert r.returncode == 2
-    assert "pip install 'ethogram[irsim]'" in r.stderr
-    assert "Traceback" not in r.stderr
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.splitlines() == [
+        "--set world.backend=irsim: error: world.backend: found 'irsim': the world backend "
+        "'irsim' needs the module 'irsim', which is installed but cannot be imported "
+        "(ModuleNotFoundError: No module named 'loguru_gone_missing'): "
+        "pip install 'ethogram[irsim]'"
+    ]
 
 
 PLUGIN = '''\
