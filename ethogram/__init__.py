@@ -11,10 +11,23 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
-__all__ = ["MissionError", "__version__", "experiment", "learn", "load", "resume", "run"]
+__all__ = [
+    "BadInput",
+    "EthogramError",
+    "InternalError",
+    "MissionError",
+    "UserError",
+    "__version__",
+    "experiment",
+    "learn",
+    "load",
+    "resume",
+    "run",
+]
 
 if TYPE_CHECKING:
     from ethogram.api import experiment, learn, load, resume, run
+    from ethogram.errors import BadInput, EthogramError, InternalError, UserError
     from ethogram.missions.errors import MissionError
 
 
@@ -28,4 +41,8 @@ def __getattr__(name: str) -> Any:
         from ethogram.missions.errors import MissionError
 
         return MissionError
+    if name in ("BadInput", "EthogramError", "InternalError", "UserError"):
+        from ethogram import errors
+
+        return getattr(errors, name)
     raise AttributeError(f"module 'ethogram' has no attribute {name!r}")

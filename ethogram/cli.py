@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ethogram import __version__
-from ethogram.errors import BadInput
+from ethogram.errors import BadInput, EthogramError
 from ethogram.executors import EXECUTORS
 
 __all__ = ["main"]
@@ -1187,25 +1187,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command in ("run", "learn"):
         _prestart_writer(args)
     func: Callable[[argparse.Namespace], int] = args.func
-    from ethogram.learner.files import FileError
-    from ethogram.missions.errors import MissionError
-    from ethogram.sim.world import SimulationDiverged
-
     try:
         from ethogram.plugins import load_plugins
 
         load_plugins(args.plugins)
         return func(args)
-    except MissionError as e:
-        print(e, file=sys.stderr)
-        return EXIT_USAGE
-    except (BadInput, FileError) as e:
-        for line in e.lines() if isinstance(e, BadInput) else [_one_line(str(e))]:
-            print(f"ethogram {args.command}: error: {line}", file=sys.stderr)
-        return EXIT_USAGE
-    except SimulationDiverged as e:  # a run produced a non-finite value: it stopped
-        print(f"ethogram {args.command}: error: {e}", file=sys.stderr)
-        return EXIT_FAULT
+    except EthogramError as e:  # the tree: the input (exit 2), or a fault of ethogram's (1)
+        if args.debug and e.exit_code == EXIT_FAULT:
+            traceback.print_exc()
+        for line in e.lines():
+            print(line if e.located else f"ethogram {args.command}: error: {line}", file=sys.stderr)
+        return e.exit_code
     except KeyboardInterrupt:
         print("ethogram: interrupted", file=sys.stderr)
         return 130

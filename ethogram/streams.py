@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from ethogram.errors import RecordingError
+from ethogram.errors import InternalError, RecordingError
 
 __all__ = [
     "APP_ID",
@@ -373,7 +373,7 @@ WATCH_LOG_EVERY = 0.25
 SLOW_CLOSE = 2.0
 
 
-class SinkFailed(Exception):
+class SinkFailed(InternalError):
     """rerun's file writer stopped (a full disk, a file size limit): ``reason`` says why."""
 
     def __init__(self, reason: str) -> None:

@@ -27,6 +27,8 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+from ethogram.sim.errors import UserError
+
 __all__ = [
     "LOCK_NAME",
     "MAX_READ_BYTES",
@@ -51,7 +53,7 @@ except ImportError:  # pragma: no cover - Windows: output folders are not locked
     fcntl = None  # type: ignore[assignment]
 
 
-class FileError(OSError):
+class FileError(UserError, OSError):
     """A file or folder that cannot be written or read back as ethogram needs: a full disk, a
     folder that cannot be created or written, one another command is writing, a checkpoint that
     is not a regular file. ``str()`` is ``PATH: reason``."""

@@ -58,11 +58,29 @@ from ethogram.missions.guards import parse_guard, render
 from ethogram.missions.learners import learner_specs
 from ethogram.missions.loader import Mission, loads
 from ethogram.missions.runtime import Runtime
+from ethogram.sim.errors import EthogramError
 from ethogram.sim.registry import did_you_mean
 
-__all__ = ["LearnResult", "ScenarioRow", "Session", "atomic_write", "learner_for"]
+__all__ = [
+    "CheckpointError",
+    "LearnResult",
+    "ScenarioRow",
+    "Session",
+    "atomic_write",
+    "learner_for",
+]
 
 CHECKPOINT_VERSION = 1
+
+
+class CheckpointError(MissionError):
+    """A session that cannot be resumed from its folder: no ``session.json``, one that cannot be
+    read or is not ethogram's, another checkpoint version, or ``scenarios`` fewer than it has
+    run. The user's input, reported like a mission's problems (``PATH: error: message``, exit
+    code 2); a :class:`MissionError`, as it always was."""
+
+    def __init__(self, where: str | Path, message: str) -> None:
+        super().__init__([Diagnostic(Origin(str(where), 0, 0), (), message, code="resume")])
 
 
 @dataclass
@@ -949,57 +967,43 @@ class Session:
             state = json.loads(read_back(path, "checkpoint"))
         except FileError as e:
             if e.errno == errno.ENOENT:
-                message, where = "no session.json here: nothing to resume", str(out)
-            else:
-                message, where = e.reason, str(path)
-            raise MissionError(
-                [Diagnostic(Origin(where, 0, 0), (), message, code="resume")]
-            ) from None
+                raise CheckpointError(out, "no session.json here: nothing to resume") from None
+            raise CheckpointError(path, e.reason) from None
         except ValueError as e:
-            raise MissionError(
-                [
-                    Diagnostic(
-                        Origin(str(path), 0, 0),
-                        (),
-                        f"cannot read the checkpoint: {e}",
-                        code="resume",
-                    )
-                ]
-            ) from None
+            raise CheckpointError(path, f"cannot read the checkpoint: {e}") from None
         if not isinstance(state, dict):
-            raise MissionError(
-                [
-                    Diagnostic(
-                        Origin(str(path), 0, 0),
-                        (),
-                        "cannot read the checkpoint: not a JSON object",
-                        code="resume",
-                    )
-                ]
-            )
+            raise CheckpointError(path, "cannot read the checkpoint: not a JSON object")
         if state.get("version") != CHECKPOINT_VERSION:
-            raise MissionError(
-                [
-                    Diagnostic(
-                        Origin(str(path), 0, 0),
-                        (),
-                        f"checkpoint version {state.get('version')} is not {CHECKPOINT_VERSION}",
-                        code="resume",
-                    )
-                ]
+            raise CheckpointError(
+                path, f"checkpoint version {state.get('version')} is not {CHECKPOINT_VERSION}"
             )
+        try:
+            return cls._from_checkpoint(
+                state, Path(out), path, scenarios, checkpoint_every, load_plugins, evaluate
+            )
+        except EthogramError:
+            raise
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as e:
+            what = f"no {e}" if isinstance(e, KeyError) else f"{type(e).__name__}: {e}"
+            raise CheckpointError(path, f"the checkpoint is damaged ({what})") from None
+
+    @classmethod
+    def _from_checkpoint(
+        cls,
+        state: dict[str, Any],
+        out: Path,
+        path: Path,
+        scenarios: int | None,
+        checkpoint_every: int,
+        load_plugins: Callable[[Sequence[str]], object] | None,
+        evaluate: int | None,
+    ) -> Session:
         done = int(state["done"])
         if scenarios is not None and scenarios < done:
-            raise MissionError(
-                [
-                    Diagnostic(
-                        Origin(str(path), 0, 0),
-                        (),
-                        f"--scenarios {scenarios} is fewer than the {done} scenarios this "
-                        "session has already run; a session can be extended, not shortened",
-                        code="resume",
-                    )
-                ]
+            raise CheckpointError(
+                path,
+                f"--scenarios {scenarios} is fewer than the {done} scenarios this session has "
+                "already run; a session can be extended, not shortened",
             )
         plugins = state.get("plugins", [])
         if plugins and load_plugins is not None:
@@ -1011,7 +1015,7 @@ class Session:
             state["seed"],
             scenarios=scenarios or state["scenarios"],
             ticks=state["ticks"],
-            out=Path(out),
+            out=out,
             checkpoint_every=checkpoint_every,
             plugins=plugins,
             evaluate=state.get("evaluate") if evaluate is None else evaluate,

@@ -32,6 +32,7 @@ from ethogram.missions.guards import DONE, GuardSyntaxError, names, parse_guard
 from ethogram.missions.guards import Name as GuardName
 from ethogram.missions.model import PRESETS, mission_model
 from ethogram.missions.source import Source, child
+from ethogram.sim.errors import UserError
 from ethogram.sim.params import Ref
 from ethogram.sim.registry import did_you_mean
 from ethogram.triggers import TRIGGERS
@@ -518,7 +519,7 @@ class _Names:
         }[kind]
 
 
-class _Malformed(Exception):
+class _Malformed(UserError):
     """A section of the document that should be a mapping and is not."""
 
 

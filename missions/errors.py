@@ -10,9 +10,10 @@ and raises one :class:`MissionError` (or a subclass saying which stage failed) c
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
+
+from ethogram.sim.errors import UserError, one_line
 
 __all__ = [
     "Diagnostic",
@@ -46,25 +47,6 @@ class Origin:
         if self.line <= 0:  # about the file as a whole (cannot read it, no such mission)
             return file
         return f"{file}:{self.line}:{self.col}"
-
-
-_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
-_ESCAPES = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
-
-
-def one_line(text: str, limit: int | None = None) -> str:
-    """``text`` fit for one line of a message: line breaks and other control characters
-    escaped (``\\n``, ``\\x0b``), and, past ``limit`` characters, its middle left out."""
-    out = _CONTROL.sub(lambda m: _ESCAPES.get(m.group()) or _escape(m.group()), text)
-    if limit is not None and len(out) > limit:
-        keep = limit - 5
-        out = f"{out[: keep * 2 // 3]} ... {out[-(keep - keep * 2 // 3) :]}"
-    return out
-
-
-def _escape(c: str) -> str:
-    n = ord(c)
-    return f"\\x{n:02x}" if n <= 0xFF else f"\\u{n:04x}"
 
 
 def describe(v: Any) -> str:
@@ -127,8 +109,11 @@ class Diagnostic:
         return (1 if o.override else 0, o.seq, o.file, o.line, o.col, self.message)
 
 
-class MissionError(Exception):
-    """A mission that cannot be used; ``diagnostics`` holds every problem found, in file order."""
+class MissionError(UserError):
+    """A mission that cannot be used; ``diagnostics`` holds every problem found, in file order,
+    each ``file:line:col: error: path: message`` (exit code 2)."""
+
+    located: ClassVar[bool] = True
 
     def __init__(self, diagnostics: list[Diagnostic]) -> None:
         self.diagnostics = sorted(diagnostics, key=Diagnostic.sort_key)
@@ -140,6 +125,10 @@ class MissionError(Exception):
 
     def __str__(self) -> str:
         return "\n".join(str(d) for d in self.diagnostics)
+
+    def lines(self) -> list[str]:
+        """Every diagnostic, one a line (each names its own place)."""
+        return [str(d) for d in self.diagnostics]
 
 
 class MissionNotFound(MissionError):

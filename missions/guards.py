@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ethogram.missions.errors import describe
+from ethogram.sim.errors import UserError
 
 __all__ = [
     "DONE",
@@ -64,7 +65,7 @@ class Op:
 Node = Name | Op
 
 
-class GuardSyntaxError(ValueError):
+class GuardSyntaxError(UserError, ValueError):
     """A guard that does not parse; ``path`` and ``col`` locate the problem."""
 
     def __init__(self, message: str, path: tuple[str | int, ...], col: int = 0) -> None:

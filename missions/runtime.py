@@ -22,6 +22,7 @@ from ethogram.missions.guards import names as guard_names
 from ethogram.missions.learners import learner_specs
 from ethogram.missions.loader import Mission
 from ethogram.sim import rng
+from ethogram.sim.errors import UserError
 from ethogram.sim.loop import Outcome, TickObserver, run_ticks
 from ethogram.sim.obstacles import CoverageError, Disc, PlacementError, Polygon, scatter
 from ethogram.sim.params import BuildContext
@@ -52,7 +53,7 @@ __all__ = [
 Choose = Callable[[Any, str], Behaviour]
 
 
-class NeedsLearner(ValueError):
+class NeedsLearner(UserError, ValueError):
     """A state hands its choice to a learner, and nothing was given to build it."""
 
     def __init__(self, learner: str, agent: str) -> None:

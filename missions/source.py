@@ -35,6 +35,7 @@ from yaml.resolver import BaseResolver
 from yaml.scanner import Scanner
 
 from ethogram.missions.errors import Diagnostic, MissionError, MissionSyntaxError, Origin
+from ethogram.sim.errors import UserError
 
 try:  # libyaml's parser: the same events as pyyaml's, ten times faster
     from yaml._yaml import CParser as _CParser
@@ -95,7 +96,7 @@ _Resolver.add_implicit_resolver(_NULL, re.compile(r"^(?:~|null|Null|NULL|)$"), [
 _Resolver.add_implicit_resolver(_MERGE, re.compile(r"^(?:<<)$"), ["<"])
 
 
-class _Limit(Exception):
+class _Limit(UserError):
     def __init__(self, mark: Mark, msg: str) -> None:
         self.mark = mark
         self.msg = msg

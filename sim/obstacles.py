@@ -15,6 +15,7 @@ from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
+from ethogram.sim.errors import UserError
 from ethogram.sim.geometry import Point, nearest_on_ring, nearest_on_segment, point_in_ring
 
 __all__ = [
@@ -118,7 +119,7 @@ MAX_FIELD_DISCS = 10_000
 MAX_FIELD_DRAWS = 200_000
 
 
-class CoverageError(ValueError):
+class CoverageError(UserError, ValueError):
     """A coverage field could not be filled to its target; says how far it got."""
 
     def __init__(self, target: float, reached: float, count: int, reason: str) -> None:
@@ -285,7 +286,7 @@ def polygon_problem(ring: Sequence[Point]) -> str | None:
     return None
 
 
-class PlacementError(ValueError):
+class PlacementError(UserError, ValueError):
     """Objects could not be scattered clear of the obstacles; says how many were placed."""
 
 

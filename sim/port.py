@@ -40,6 +40,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
+from ethogram.sim.errors import UserError
 from ethogram.sim.registry import Registry
 
 if TYPE_CHECKING:
@@ -154,7 +155,7 @@ class WorldPort(Protocol):
         ...
 
 
-class BackendUnavailable(ImportError):
+class BackendUnavailable(UserError, ImportError):
     """A world backend whose optional dependency is not installed."""
 
 

@@ -12,6 +12,8 @@ import difflib
 from collections.abc import Iterable, Iterator
 from typing import Generic, TypeVar
 
+from ethogram.sim.errors import UserError
+
 __all__ = [
     "Registry",
     "RegistryClash",
@@ -72,7 +74,7 @@ def did_you_mean(name: str, options: Iterable[str]) -> str:
     return f"; did you mean '{hits[0]}'?" if hits else ""
 
 
-class UnknownEntry(KeyError):
+class UnknownEntry(UserError, KeyError):
     """A name that no registry entry has."""
 
     def __init__(self, kind: str, name: str, options: Iterable[str]) -> None:
@@ -87,7 +89,7 @@ class UnknownEntry(KeyError):
         return f"unknown {self.kind} '{self.name}'{hint}"
 
 
-class RegistryClash(ValueError):
+class RegistryClash(UserError, ValueError):
     """Two entries with the same name."""
 
 

@@ -27,6 +27,7 @@ import pymunk.batch
 
 from ethogram.sim import rng
 from ethogram.sim.drive import DifferentialDrive
+from ethogram.sim.errors import InternalError
 from ethogram.sim.geometry import Point, clip_norm
 from ethogram.sim.obstacles import Disc, Obstacle, ObstacleIndex, Polygon, Segment, fill_region
 from ethogram.sim.percept import Percept, Sensed
@@ -47,7 +48,7 @@ __all__ = [
 ]
 
 
-class SimulationDiverged(ArithmeticError):
+class SimulationDiverged(InternalError, ArithmeticError):
     """A run produced a non-finite value (a command or a position): it stops rather than hand
     it to the physics. The message names the agent, the tick and the value."""
 
