@@ -281,7 +281,8 @@ def test_a_tick_cut_short_leaves_a_recording_of_the_ticks_before(tmp_path: Path)
 
 def test_assemblages_record_only_during_a_recorded_run() -> None:
     from ethogram.missions.runtime import Runtime
-    from ethogram.recording import RunRecorder, _assemblages
+    from ethogram.recording.behaviours import _assemblages
+    from ethogram.recording import RunRecorder
     from ethogram.streams import Sink, Target
 
     rt = Runtime(ethogram.load("intercept"), 1)
