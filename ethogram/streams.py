@@ -50,7 +50,9 @@ from ethogram.errors import InternalError, RecordingError
 
 __all__ = [
     "APP_ID",
+    "BLUEPRINT",
     "Index",
+    "Part",
     "RecordingError",
     "Sink",
     "Strips",
@@ -81,11 +83,61 @@ class Strips:
 
 
 @dataclass(frozen=True)
+class Part:
+    """One piece of a recording's layout as plain data: the ``rerun.blueprint`` class or
+    constructor it names (``"Spatial2DView"``, ``"TimeRangeBoundary.absolute"``) and its
+    arguments (plain values, lists and other parts). Built where the stream lives, so the
+    modules that lay recordings out never import rerun (write them with :data:`BLUEPRINT`)."""
+
+    kind: str
+    args: tuple[Any, ...] = ()
+    kwargs: tuple[tuple[str, Any], ...] = ()
+
+
+class _Parts:
+    """:data:`BLUEPRINT`: ``BLUEPRINT.Spatial2DView(origin="/world")`` is the :class:`Part`
+    ``Part("Spatial2DView", (), (("origin", "/world"),))``, so a layout reads as one written
+    with ``rerun.blueprint``."""
+
+    __slots__ = ("_kind",)
+
+    def __init__(self, kind: str = "") -> None:
+        self._kind = kind
+
+    def __getattr__(self, name: str) -> _Parts:
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return _Parts(f"{self._kind}.{name}" if self._kind else name)
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Part:
+        return Part(self._kind, args, tuple(kwargs.items()))
+
+
+#: Layouts as plain data (see :class:`Part`): ``BLUEPRINT.Horizontal(a, b, column_shares=...)``.
+BLUEPRINT = _Parts()
+
+
+def _blueprint(part: Any) -> Any:
+    """A :class:`Part` (and the parts in its arguments) as the ``rerun.blueprint`` object it
+    names; anything else as it is."""
+    if isinstance(part, Part):
+        import rerun.blueprint as rrb
+
+        make: Any = rrb
+        for name in part.kind.split("."):
+            make = getattr(make, name)
+        return make(*map(_blueprint, part.args), **{k: _blueprint(v) for k, v in part.kwargs})
+    if isinstance(part, list | tuple):
+        return type(part)(map(_blueprint, part))
+    return part
+
+
+@dataclass(frozen=True)
 class Target:
-    """Where a recording goes: a file (``path``), a spawned native viewer (``view``), a served web
+    r"""Where a recording goes: a file (``path``), a spawned native viewer (``view``), a served web
     viewer and gRPC endpoint (``serve``, listening on ``bind``: localhost unless asked); its
     ``recording_id``, a display ``name`` and the ``blueprint`` it opens with (a picklable
-    callable that builds it, called where the stream lives)."""
+    callable that returns it as :class:`Part`\ s, called where the stream lives)."""
 
     recording_id: str
     path: Path | None = None
@@ -259,7 +311,7 @@ def _open(target: Target) -> tuple[Any, str | None, str | None, Any]:
             os.environ["PATH"] = os.pathsep.join([folder, os.environ.get("PATH", "")])
         rec.spawn(port=target.grpc_port + 1, connect=False)
         sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{target.grpc_port + 1}/proxy"))
-    bp = target.blueprint() if target.blueprint is not None else None
+    bp = _blueprint(target.blueprint()) if target.blueprint is not None else None
     rec.set_sinks(*sinks, default_blueprint=bp)
     if target.serve:
         assert url is not None

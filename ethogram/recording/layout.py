@@ -12,6 +12,9 @@ from ethogram.recording.graphs import _layouts
 from ethogram.recording.scene import _legend
 from ethogram.recording.style import _BACKGROUND, _legend_rows, _text_height
 
+# rerun.blueprint's names, as plain data: only ethogram.streams imports rerun
+from ethogram.streams import BLUEPRINT as rrb
+
 
 @dataclass(frozen=True)
 class Plan:
@@ -85,8 +88,6 @@ def blueprint(
         if isinstance(world_size, Plan)
         else Plan(tuple(world_size), tuple(fsas), learning=learning)  # type: ignore[arg-type]
     )
-    import rerun.blueprint as rrb
-
     # a file opens at its end (the whole trail drawn); a served run follows the data in
     time = rrb.TimePanel(
         timeline="scenario" if plan.learning else "tick", play_state="following", state="collapsed"
@@ -156,8 +157,6 @@ def _graph_bounds(w: float, h: float, aspect: float) -> Any:
     """What an FSA graph's view shows: the layout with a margin, in the panel's shape
     (``aspect``: width over height), and at least about as many points as the panel has pixels,
     so that a small FSA is not blown up around its labels (which keep their size)."""
-    import rerun.blueprint as rrb
-
     pad = 24.0
     width = max(w + 2 * pad, 560.0, (h + 2 * pad) * aspect)
     height = width / aspect

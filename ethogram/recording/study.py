@@ -22,6 +22,9 @@ from ethogram.recording.style import (
     _u32,
 )
 
+# rerun.blueprint's names, as plain data: only ethogram.streams imports rerun
+from ethogram.streams import BLUEPRINT as rrb
+
 #: A study chart's plot area (chart units, y up), and where its axis titles and legend go.
 _CHART_W, _CHART_H = 100.0, 60.0
 
@@ -29,8 +32,6 @@ _CHART_W, _CHART_H = 100.0, 60.0
 def _study_blueprint(series: int = 1) -> Any:
     """Two charts side by side (drawn in 2D: rerun's plots have no error bars and run along
     a timeline) above the cells' log."""
-    import rerun.blueprint as rrb
-
     below = 14.0 + 4.0 * series  # axis numbers and title, the legend
     bounds = rrb.VisualBounds2D(x_range=[-16, _CHART_W + 4], y_range=[-13, _CHART_H + below])
 
