@@ -36,16 +36,16 @@ credited when the scenario ends to every agent whose decision is pending.
 from __future__ import annotations
 
 import random
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from ethogram.assemblages import Vector
 from ethogram.learner.qlearning import QLearner
 from ethogram.learner.reward import RewardSpec
-from ethogram.missions.fsa import Behaviour, Transition
+from ethogram.missions.fsa import Behaviour, Transition, triggers_of
 from ethogram.sim.percept import Percept
-from ethogram.triggers import TriggerVector
+from ethogram.triggers import Trigger, TriggerVector
 
 __all__ = ["Decision", "QCoordinator", "ScenarioStats", "TeamPurse", "state_labels"]
 
@@ -321,6 +321,32 @@ class QCoordinator:
     def leaf(self) -> Any:
         """The assemblage the chosen action runs now."""
         return self.actions[self.current].leaf()
+
+    # -- what the viewer shows (read-only; see ethogram.missions.coordinators) --------------
+    @property
+    def state_names(self) -> list[str]:
+        """Its actions: the lanes of its agent's state timeline."""
+        return list(self.action_names)
+
+    def behaviours(self) -> list[Behaviour]:
+        """Its actions (assemblages, sub-FSAs), in action order."""
+        return list(self.actions)
+
+    def triggers(self) -> Iterator[Trigger]:
+        """Every trigger it can evaluate: its state triggers, its (and its team's) reward
+        guards, and those of its actions (sub-FSAs)."""
+        yield from self.vector.triggers
+        for spec in (self.reward, self.team):
+            for term in spec.terms if spec is not None else ():
+                if term.guard is not None:
+                    yield term.guard
+        for a in self.actions:
+            yield from triggers_of(a)
+
+    def active_triggers(self) -> Iterator[Trigger]:
+        """The triggers it can evaluate now: all of them (its state's triggers every tick, any
+        action's at its next decision)."""
+        return self.triggers()
 
     @property
     def state_path(self) -> str:

@@ -17,6 +17,14 @@ that hands its choice over with ``run: {learn: NAME}``):
 - ``finished``, ``leaf()``, ``state_path``: as every :class:`~ethogram.missions.fsa.Behaviour`;
 - what it records: ``log`` (transitions, as the FSA's) and, for a learner, its per-scenario
   statistics (``stats``: reward, decisions, updates, the decisions themselves);
+- what the viewer shows (read-only hooks a recording asks for, :mod:`ethogram.recording`; a
+  coordinator without them is recorded with its name as its one state and no trigger lanes):
+  ``state_names`` (its agent's state timeline: an FSA's states, a learner's actions),
+  ``behaviours()`` (what it can run: assemblages, whose schema vectors are drawn, and sub-FSAs,
+  whose graphs are drawn), ``triggers()`` (every trigger it can evaluate, with those of what it
+  runs: each gets a lane) and ``active_triggers()`` (those it can evaluate now: a lane ends
+  when its trigger leaves this set); each trigger's value on a tick is its ``value_at(stamp)``
+  (:class:`ethogram.triggers.Trigger`);
 - what it exports: :class:`Policy`, its greedy choice as a function of the trigger bits, which
   :mod:`ethogram.learner.export` writes back into the drawn FSA (a coordinator that cannot say
   it that way exports ``None``, and its mission is not exported).

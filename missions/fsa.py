@@ -26,14 +26,22 @@ Semantics (MissionLab's, without its one-cycle lag):
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any, Protocol
 
 from ethogram.assemblages import Vector
 from ethogram.sim.percept import Percept
 from ethogram.triggers import Trigger
 
-__all__ = ["FSA", "Behaviour", "State", "SubDone", "Transition"]
+__all__ = [
+    "FSA",
+    "Behaviour",
+    "State",
+    "SubDone",
+    "Transition",
+    "active_triggers_of",
+    "triggers_of",
+]
 
 
 class Behaviour(Protocol):
@@ -96,6 +104,11 @@ class State:
             if self.end.stateful:
                 stateful = (*stateful, self.end)
         self.resets = stateful
+
+    def guards(self) -> tuple[Trigger, ...]:
+        """Its transitions' guards, in rule order, and its ``end`` guard (if any)."""
+        guards = tuple(g for g, _, _ in self.transitions)
+        return guards if self.end is None else (*guards, self.end)
 
     def __repr__(self) -> str:
         return f"State({self.name!r})"
@@ -181,8 +194,46 @@ class FSA:
             return sub.state_path
         return self.prefix + st.name
 
+    # -- what the viewer shows (read-only; see ethogram.missions.coordinators) --------------
+    @property
+    def state_names(self) -> list[str]:
+        """Its states, in the file's order (the lanes of its state timeline)."""
+        return list(self.states)
+
+    def behaviours(self) -> list[Behaviour]:
+        """What its states run (assemblages, sub-FSAs, learners), in state order."""
+        return [st.behaviour for st in self.states.values()]
+
+    def triggers(self) -> Iterator[Trigger]:
+        """Every trigger it can evaluate: each state's guards and ``end`` guard, and those of
+        what its states run (sub-FSAs, learners)."""
+        for st in self.states.values():
+            yield from st.guards()
+            yield from triggers_of(st.behaviour)
+
+    def active_triggers(self) -> Iterator[Trigger]:
+        """The triggers it can evaluate now: the active state's guards and ``end`` guard and
+        what the state's behaviour can evaluate now (none before it starts)."""
+        st = self.current
+        if st is not None:
+            yield from st.guards()
+            yield from active_triggers_of(st.behaviour)
+
     def __repr__(self) -> str:
         return f"FSA({self.name!r}, state={self.state_path!r})"
+
+
+def triggers_of(behaviour: Any) -> Iterable[Trigger]:
+    """Every trigger a behaviour can evaluate (its ``triggers()``; an assemblage, or a
+    coordinator that does not say, has none)."""
+    hook = getattr(behaviour, "triggers", None)
+    return hook() if callable(hook) else ()
+
+
+def active_triggers_of(behaviour: Any) -> Iterable[Trigger]:
+    """The triggers a behaviour can evaluate now (its ``active_triggers()``, else none)."""
+    hook = getattr(behaviour, "active_triggers", None)
+    return hook() if callable(hook) else ()
 
 
 class SubDone(Trigger):

@@ -281,8 +281,8 @@ def test_a_tick_cut_short_leaves_a_recording_of_the_ticks_before(tmp_path: Path)
 
 def test_assemblages_record_only_during_a_recorded_run() -> None:
     from ethogram.missions.runtime import Runtime
-    from ethogram.recording.behaviours import _assemblages
     from ethogram.recording import RunRecorder
+    from ethogram.recording.behaviours import _assemblages
     from ethogram.streams import Sink, Target
 
     rt = Runtime(ethogram.load("intercept"), 1)
@@ -295,6 +295,92 @@ def test_assemblages_record_only_during_a_recorded_run() -> None:
     kept = [len(b.comp) for b in rec.buffers]
     rt.run(episode=1)
     assert [len(b.comp) for b in rec.buffers] == kept
+
+
+class _Hooked:
+    """A coordinator known to the recorder only by its hooks (a plugin's, say): it runs an FSA
+    but is not one."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.name = inner, "hooked"
+
+    def enter(self, p):
+        self.inner.enter(p)
+
+    def act(self, p):
+        return self.inner.act(p)
+
+    def leaf(self):
+        return self.inner.leaf()
+
+    @property
+    def finished(self) -> bool:
+        return self.inner.finished
+
+    @property
+    def state_path(self) -> str:
+        return self.inner.state_path
+
+    @property
+    def state_names(self) -> list[str]:
+        return ["hooked", *self.inner.state_names]
+
+    def behaviours(self):
+        return self.inner.behaviours()
+
+    def triggers(self):
+        return self.inner.triggers()
+
+    def active_triggers(self):
+        return self.inner.active_triggers()
+
+
+def test_a_coordinator_is_recorded_through_its_hooks() -> None:
+    """The recorder reads a coordinator's states, assemblages and triggers through its public
+    hooks (state_names, behaviours(), triggers(), active_triggers()) and each trigger's value
+    through value_at: one that is no FSA gets the same lanes and rows as the FSA it runs."""
+    from ethogram.missions.runtime import Runtime
+    from ethogram.recording import RunRecorder
+    from ethogram.streams import Sink, Target
+
+    def recorded(hooked: bool):
+        rt = Runtime(ethogram.load("intercept"), 1)
+        mine = rt.controller("mine")
+        if hooked:
+            mine.behaviour = _Hooked(mine.behaviour)
+        sink = Sink(Target("unused"))
+        rec = RunRecorder(sink, rt)
+        rec.static()
+        rec.begin()
+        rec.end(rt.run(observer=rec))
+        i = rt.world.agent("mine").index
+        lanes = {t.key: (t.ticks, t.values) for t in rec._triggers[i]}
+        configs = [c for c in sink._pending if c[1] == "fsa/mine"]
+        return lanes, len(rec._assemblages[i]), len(rec.buffers[i].comp), configs
+
+    lanes, parts, vectors, _ = recorded(False)
+    lanes_h, parts_h, vectors_h, configs_h = recorded(True)
+    assert lanes and any(v for _, v in lanes.values())
+    assert lanes_h == lanes
+    assert (parts_h, vectors_h) == (parts, vectors)
+    assert "hooked" in str(configs_h)
+
+
+def test_a_trigger_reports_its_value_only_on_the_ticks_it_was_evaluated() -> None:
+    from ethogram.sim.percept import Percept
+    from ethogram.triggers import Constant, Trigger
+
+    class Odd(Trigger):
+        def evaluate(self, p: Percept) -> bool:
+            return p.stamp % 2 == 1
+
+    p = Percept.__new__(Percept)
+    t = Odd()
+    assert t.value_at(3) is None
+    p.stamp = 3
+    assert t(p) is True
+    assert t.value_at(3) is True and t.value_at(4) is None
+    assert Constant(True).value_at(3) is None  # uncached: it cannot say
 
 
 def test_a_learning_recording_has_one_row_per_scenario_and_the_replays(tmp_path: Path) -> None:

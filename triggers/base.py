@@ -61,6 +61,14 @@ class Trigger:
     def evaluate(self, p: Percept) -> bool:
         raise NotImplementedError
 
+    def value_at(self, stamp: int) -> bool | None:
+        """What this trigger was on the tick stamped ``stamp`` (``Percept.stamp``), or ``None`` if
+        it was not evaluated on that tick (its states were not running: MissionLab's
+        demand-driven rule). Read-only; what a recording's trigger timeline shows. A trigger
+        that does not cache its calls in :meth:`__call__` (a constant, a combination) reports
+        ``None``; a plugin's trigger that overrides ``__call__`` overrides this to be recorded."""
+        return self._value if self._tick == stamp else None
+
     def reset(self, p: Percept) -> None:
         """Forget history; called when a state using this trigger is entered."""
         self._tick = -1

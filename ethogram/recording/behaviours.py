@@ -1,11 +1,26 @@
-"""What a recorder reads of the agents' behaviours, through the hooks every coordinator
-offers the viewer (:mod:`ethogram.missions.coordinators`): the FSAs they run, the triggers they
-can evaluate and those the running states use, the assemblages they can run."""
+"""What a recorder reads of the agents' behaviours, through the read-only hooks a coordinator
+offers the viewer (:mod:`ethogram.missions.coordinators`: ``behaviours()``, ``triggers()``,
+``active_triggers()``, ``state_names``; a trigger's ``value_at``): the FSAs they run, the
+triggers they can evaluate and those the running states use, the assemblages they can run. A
+plugin's coordinator that offers the hooks is recorded as the built-in ones are."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
+
+
+def _behaviours(b: Any) -> list[Any]:
+    """What a behaviour can run (its ``behaviours()``; an assemblage runs nothing else)."""
+    hook = getattr(b, "behaviours", None)
+    return list(hook()) if callable(hook) else []
+
+
+def state_names(b: Any) -> list[str]:
+    """The states of an agent's state timeline: an FSA's states, a learner's actions (its
+    ``state_names``), or the behaviour's name."""
+    names = getattr(b, "state_names", None)
+    return list(names) if names is not None else [b.name]
 
 
 def _used_fsas(runtime: Any) -> list[str]:
@@ -19,11 +34,8 @@ def _used_fsas(runtime: Any) -> list[str]:
             if b.name in seen:
                 return
             seen.add(b.name)
-            for st in b.states.values():
-                walk(st.behaviour)
-        else:
-            for a in getattr(b, "actions", ()):
-                walk(a)
+        for part in _behaviours(b):
+            walk(part)
 
     for c in runtime.controllers:
         walk(c.behaviour)
@@ -51,83 +63,46 @@ def _under(subs: dict[str, dict[str, str]], tops: Sequence[str]) -> list[str]:
 
 
 def _used_triggers(controller: Any) -> dict[str, Any]:
-    """The controller's named triggers that its behaviour (FSA, sub-FSAs, Q coordinator) uses."""
-    seen = _trigger_ids(controller.behaviour)
+    """The controller's named triggers that its behaviour (FSA, sub-FSAs, learner) can
+    evaluate."""
+    from ethogram.missions.fsa import triggers_of
+
+    seen = _trigger_ids(triggers_of(controller.behaviour))
     return {n: t for n, t in controller.triggers.items() if id(t) in seen}
 
 
 def _active_triggers(controller: Any) -> set[int]:
-    """The ids of the triggers the active states use: the guards (and ``end`` guards) of the
-    active state at each level of the FSA, and everything a learner choosing there can
-    evaluate (its state's triggers and reward guards, its actions'). The other triggers are not
-    evaluated until a state that uses them is entered (MissionLab's demand-driven rule)."""
-    from ethogram.missions.fsa import FSA
+    """The ids of the triggers the active states use (the behaviour's ``active_triggers()``:
+    the guards and ``end`` guards of the active state at each level of the FSA, and everything
+    a learner choosing there can evaluate). The other triggers are not evaluated until a state
+    that uses them is entered (MissionLab's demand-driven rule)."""
+    from ethogram.missions.fsa import active_triggers_of
 
-    b = controller.behaviour
-    ids: set[int] = set()
-    while isinstance(b, FSA) and b.current is not None:
-        st = b.current
-        guards = [g for g, _, _ in st.transitions]
-        if st.end is not None:
-            guards.append(st.end)
-        ids |= _trigger_ids(*guards)
-        b = st.behaviour
-    if not isinstance(b, FSA):
-        ids |= _trigger_ids(b)
-    return ids
+    return _trigger_ids(active_triggers_of(controller.behaviour))
 
 
-def _trigger_ids(*roots: Any) -> set[int]:
-    """The ids of the triggers under ``roots`` (triggers, FSAs, Q coordinators; an assemblage
-    holds none): each trigger and the triggers it combines, every guard of an FSA's states and
-    sub-FSAs, everything a Q coordinator evaluates."""
-    from ethogram.missions.fsa import FSA
-    from ethogram.triggers import Trigger
-
+def _trigger_ids(triggers: Iterable[Any]) -> set[int]:
+    """The ids of ``triggers`` and of the triggers each combines (``children()``)."""
     seen: set[int] = set()
-
-    def triggers_of(t: Any) -> None:
-        if id(t) in seen:
-            return
-        seen.add(id(t))
-        for ch in t.children():
-            triggers_of(ch)
-
-    def walk(b: Any) -> None:
-        if isinstance(b, Trigger):
-            triggers_of(b)
-        elif isinstance(b, FSA):
-            for st in b.states.values():
-                for guard, _, _ in st.transitions:
-                    triggers_of(guard)
-                if st.end is not None:
-                    triggers_of(st.end)
-                walk(st.behaviour)
-        elif hasattr(b, "vector"):  # a Q coordinator
-            for t in b.vector.triggers:
-                triggers_of(t)
-            for term in b.reward.terms:
-                if term.guard is not None:
-                    triggers_of(term.guard)
-            for a in b.actions:
-                walk(a)
-
-    for root in roots:
-        walk(root)
+    todo = list(triggers)
+    while todo:
+        t = todo.pop()
+        if id(t) not in seen:
+            seen.add(id(t))
+            todo += t.children()
     return seen
 
 
 def _assemblages(behaviour: Any) -> list[Any]:
-    """Every assemblage under a behaviour (an FSA's states, sub-FSAs, a Q coordinator's
-    actions), once each."""
+    """Every assemblage under a behaviour (an FSA's states, sub-FSAs, a learner's actions),
+    once each, in the order they are first found."""
     from ethogram.assemblages import Assemblage
-    from ethogram.missions.fsa import FSA
 
-    if isinstance(behaviour, Assemblage):
-        return [behaviour]
-    if isinstance(behaviour, FSA):
-        parts = [st.behaviour for st in behaviour.states.values()]
-    else:
-        parts = list(getattr(behaviour, "actions", ()))
-    found = {id(a): a for part in parts for a in _assemblages(part)}
-    return list(found.values())
+    def walk(b: Any) -> Iterator[Any]:
+        if isinstance(b, Assemblage):
+            yield b
+        else:
+            for part in _behaviours(b):
+                yield from walk(part)
+
+    return list({id(a): a for a in walk(behaviour)}.values())

@@ -12,6 +12,7 @@ from ethogram.recording.behaviours import (
     _sub_fsas,
     _under,
     _used_triggers,
+    state_names,
 )
 from ethogram.recording.columns import _run_columns
 from ethogram.recording.graphs import _graph_drawing, _layouts
@@ -271,15 +272,9 @@ class RunRecorder:
     def _log_timelines(self) -> None:
         """The state sets: each agent's states (an FSA's top-level states, a Q coordinator's
         actions) and each trigger's two values, named by the trigger (``NEAR``, ``not NEAR``)."""
-        from ethogram.missions.fsa import FSA
-
         log = self.sink.log
         for ag, c in zip(self.world.agents, self.rt.controllers, strict=True):
-            b = c.behaviour
-            if isinstance(b, FSA):
-                states = list(self.rt.mission.model.fsa[b.name].states)
-            else:  # a Q coordinator: its actions are its states
-                states = list(getattr(b, "action_names", [b.name]))
+            states = state_names(c.behaviour)  # an FSA's states, a learner's actions
             log(
                 f"fsa/{ag.name}",
                 "StateConfiguration",
@@ -311,9 +306,7 @@ class RunRecorder:
         for i, (name, c) in enumerate(zip(self.names, self.rt.controllers, strict=True)):
             root = self.styles.roots[i]
             tops = (
-                [root]
-                if root is not None
-                else [a for a in getattr(c.behaviour, "action_names", ()) if a in subs]
+                [root] if root is not None else [a for a in state_names(c.behaviour) if a in subs]
             )
             for fsa in _under(subs, tops):
                 if fsa in self.layouts:
@@ -392,9 +385,10 @@ class RunRecorder:
             if triggers:  # each trigger's value when evaluated this tick, kept when it changes
                 stamp = ag.percept.stamp
                 for tg, trig in triggers:
-                    if tg._tick == stamp:
-                        if tg._value is not trig.last:
-                            trig.last = v = tg._value
+                    v = tg.value_at(stamp)
+                    if v is not None:
+                        if v is not trig.last:
+                            trig.last = v
                             if trig.ticks and trig.ticks[-1] == tick:  # a replay's first tick
                                 trig.values[-1] = v
                             else:
