@@ -11,8 +11,9 @@ Each round runs, in a fresh process each and in alternating order:
 
 and prints the medians of each process's CPU time (user + system, from ``getrusage`` of the
 children: what other processes on a shared machine do counts far less than in wall time) and
-wall time, and the learn command's CPU beyond its session. Python files must be compiled already
-(``__pycache__``, as an installed package has them): a first run compiles them and is slower.
+wall time, and the learn command's CPU beyond its session. ethogram's modules are compiled first
+(``__pycache__``, as an installed package has them), so that no process compiles them, not even
+where ``PYTHONDONTWRITEBYTECODE`` is set.
 
     python benchmarks/startup.py
     python benchmarks/startup.py --mission patrol --rounds 9 --json
@@ -53,12 +54,30 @@ def timed(cmd: list[str]) -> tuple[float, float, str]:
     return r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime, wall, out
 
 
+def compile_ethogram() -> None:
+    """Byte-compile every module of ethogram's packages where they are (an editable install's
+    source tree gets ``__pycache__`` folders, which git ignores)."""
+    import compileall
+    import importlib.util
+    from pathlib import Path
+
+    for pkg in ("ethogram", *(f"ethogram.{p}" for p in PACKAGES)):
+        spec = importlib.util.find_spec(pkg)
+        if spec is not None and spec.origin is not None:
+            compileall.compile_dir(Path(spec.origin).parent, maxlevels=0, quiet=1)
+
+
+#: ethogram's subpackages (pyproject.toml maps each to a top-level folder).
+PACKAGES = ("sim", "assemblages", "triggers", "missions", "learner")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mission", default="intercept")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    compile_ethogram()
     ethogram = shutil.which("ethogram") or "ethogram"
     py = sys.executable
     tmp = tempfile.mkdtemp(prefix="ethogram-startup-")

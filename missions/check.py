@@ -592,7 +592,7 @@ def _check_names(src: Source, nm: _Names, out: list[Diagnostic]) -> None:
                     code="bad-name",
                 )
             )
-    root = mission_model()
+    root = mission_model(data)  # the document's own: the library entries it names
     # Library entries and every other mapping with references.
     for section in ("triggers", "assemblages"):
         entries = data.get(section)
@@ -953,7 +953,8 @@ def _check_learn(src: Source, nm: _Names, out: list[Diagnostic], used: _Used) ->
         for name, entry in learners.items():
             if isinstance(entry, dict):
                 base = ("learn", "learners", name)
-                _check_refs(src, model_at(base, src.data, mission_model()), entry, base, nm, out)
+                model = model_at(base, src.data, mission_model(src.data))
+                _check_refs(src, model, entry, base, nm, out)
                 _check_team(src, nm, out, entry, base)
                 _check_learner(src, nm, out, used, entry, base)
     _check_learned_states(src, nm, out)
@@ -1428,7 +1429,7 @@ def check(src: Source) -> tuple[BaseModel | None, list[Diagnostic]]:
             )
         )
         return None, out
-    model_cls = mission_model()
+    model_cls = mission_model(data)
     model: BaseModel | None
     try:
         model = model_cls.model_validate(data)

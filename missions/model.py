@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from typing import Annotated, Any, Literal, Union
 
 from pydantic import (
@@ -607,10 +608,13 @@ def _use_field(kind: str, name: str, summary: str) -> tuple[Any, Any]:
     return (Literal[name], Field(..., description=f"{kind} {name}: {summary}"))
 
 
-def _tagged_union(models: dict[str, type[BaseModel]]) -> Any:
+def _tagged_union(models: dict[str, type[BaseModel]], tag: Callable[[Any], str | None]) -> Any:
+    """The union of ``models`` told apart by ``tag``; ``Any`` when there is none (a document's
+    own model for a document without such entries: it never validates one)."""
     if not models:
         return Any
-    return Union[tuple(Annotated[m, Tag(tag)] for tag, m in models.items())]  # noqa: UP007
+    union = Union[tuple(Annotated[m, Tag(t)] for t, m in models.items())]  # noqa: UP007
+    return Annotated[union, Discriminator(tag)]
 
 
 def _use_tag(v: Any) -> str | None:
@@ -636,10 +640,14 @@ def _assemblage_tag(v: Any) -> str | None:
     return getattr(v, "use", "__custom__")
 
 
-@functools.lru_cache(maxsize=8)
-def _mission_model(
-    key: tuple[tuple[str, ...], ...],
-) -> type[BaseModel]:
+#: The ``use`` names a mission model's unions accept: triggers, assemblages (``"__custom__"``
+#: for a written-out sum), motor schemas (a written-out sum's members), learner kinds.
+_Kinds = tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...], tuple[str, ...]]
+
+
+@functools.lru_cache(maxsize=64)
+def _mission_model(key: _Kinds) -> type[BaseModel]:
+    trig_names, asm_names, schema_names, learner_names = key
     trig = {
         name: create_model(
             f"{name}Trigger",
@@ -647,28 +655,8 @@ def _mission_model(
             __doc__=kind.summary,
             use=_use_field("trigger", name, kind.summary),
         )
-        for name, kind in TRIGGERS.items()
+        for name, kind in ((n, TRIGGERS.get(n)) for n in trig_names)
     }
-    members = {
-        name: create_model(
-            f"{name}Member",
-            __base__=s.params,
-            __doc__=s.summary,
-            use=_use_field("motor schema", name, s.summary),
-            gain=(Gain, param(1.0, "the member's weight in the sum")),
-        )
-        for name, s in SCHEMAS.items()
-    }
-    member_union = Annotated[_tagged_union(members), Discriminator(_use_tag)]
-    custom = create_model(
-        "CustomAssemblage",
-        __base__=Effects,
-        __doc__="An assemblage written out: an explicit weighted sum of motor schemas.",
-        schemas=(
-            Annotated[list[member_union], Field(min_length=1)],
-            param(..., "the members: each a motor schema with 'use', 'gain' and its parameters"),
-        ),
-    )
     asm = {
         name: create_model(
             f"{name}Assemblage",
@@ -676,13 +664,35 @@ def _mission_model(
             __doc__=kind.summary,
             use=_use_field("assemblage", name, kind.summary),
         )
-        for name, kind in ASSEMBLAGES.items()
+        for name, kind in ((n, ASSEMBLAGES.get(n)) for n in asm_names if n != "__custom__")
     }
-    asm["__custom__"] = custom
-    trigger_union = Annotated[_tagged_union(trig), Discriminator(_use_tag)]
-    asm_union = Annotated[_tagged_union(asm), Discriminator(_assemblage_tag)]
-    kinds = {name: kind.params for name, kind in COORDINATORS.items() if kind.params is not None}
-    learner_union = Annotated[_tagged_union(kinds), Discriminator(_learner_tag)]
+    if "__custom__" in asm_names:
+        members = {
+            name: create_model(
+                f"{name}Member",
+                __base__=s.params,
+                __doc__=s.summary,
+                use=_use_field("motor schema", name, s.summary),
+                gain=(Gain, param(1.0, "the member's weight in the sum")),
+            )
+            for name, s in ((n, SCHEMAS.get(n)) for n in schema_names)
+        }
+        member_union = _tagged_union(members, _use_tag)
+        asm["__custom__"] = create_model(
+            "CustomAssemblage",
+            __base__=Effects,
+            __doc__="An assemblage written out: an explicit weighted sum of motor schemas.",
+            schemas=(
+                Annotated[list[member_union], Field(min_length=1)],
+                param(
+                    ..., "the members: each a motor schema with 'use', 'gain' and its parameters"
+                ),
+            ),
+        )
+    trigger_union = _tagged_union(trig, _use_tag)
+    asm_union = _tagged_union(asm, _assemblage_tag)
+    kinds = {name: COORDINATORS.get(name).params for name in learner_names}
+    learner_union = _tagged_union(kinds, _learner_tag)
     learn = create_model(
         "Learn",
         __base__=LearnModel,
@@ -702,16 +712,90 @@ def _mission_model(
     )
 
 
-def mission_model() -> type[BaseModel]:
-    """The pydantic model of a mission file for the entries registered now."""
-    return _mission_model(
-        (
-            tuple(TRIGGERS.names()),
-            tuple(ASSEMBLAGES.names()),
-            tuple(SCHEMAS.names()),
-            tuple(COORDINATORS.names()),
-        )
+def _all_kinds() -> _Kinds:
+    return (
+        tuple(TRIGGERS.names()),
+        (*ASSEMBLAGES.names(), "__custom__"),
+        tuple(SCHEMAS.names()),
+        tuple(n for n, kind in COORDINATORS.items() if kind.params is not None),
     )
+
+
+def _kinds_used(data: Any, every: _Kinds) -> _Kinds | None:
+    """The ``use`` names the library entries of the document ``data`` name, union by union (in
+    the registries' order), or None when any entry's is missing, unknown or not where a mapping
+    should be: such a document is validated by the whole model, whose messages list every name."""
+    if not isinstance(data, dict):
+        return None
+    trig_all, asm_all, schema_all, learner_all = (set(names) for names in every)
+    trig: set[str] = set()
+    asm: set[str] = set()
+    schemas: set[str] = set()
+    learners: set[str] = set()
+
+    def entries(value: Any) -> Any:
+        return value.values() if isinstance(value, dict) else None
+
+    decls = entries(data.get("triggers", {}))
+    if decls is None:
+        return None
+    for d in decls:
+        u = d.get("use") if isinstance(d, dict) else None
+        if not isinstance(u, str) or u not in trig_all:
+            return None
+        trig.add(u)
+    decls = entries(data.get("assemblages", {}))
+    if decls is None:
+        return None
+    for d in decls:
+        if not isinstance(d, dict):
+            return None
+        tag = _assemblage_tag(d)
+        if tag is None or tag not in asm_all:
+            return None
+        asm.add(tag)
+        if tag == "__custom__":
+            members = d["schemas"]
+            if not isinstance(members, list):
+                return None
+            for m in members:
+                u = m.get("use") if isinstance(m, dict) else None
+                if not isinstance(u, str) or u not in schema_all:
+                    return None
+                schemas.add(u)
+    learn = data.get("learn")
+    if isinstance(learn, dict) and "learners" in learn:
+        decls = entries(learn["learners"])
+        if decls is None:
+            return None
+        for d in decls:
+            tag = _learner_tag(d) if isinstance(d, dict) else None
+            if tag is None or tag not in learner_all:
+                return None
+            learners.add(tag)
+    elif learn is not None and not isinstance(learn, dict):
+        return None
+    used = (trig, asm, schemas, learners)
+    return tuple(  # type: ignore[return-value]
+        tuple(n for n in names if n in u) for names, u in zip(every, used, strict=True)
+    )
+
+
+def mission_model(data: Any = None) -> type[BaseModel]:
+    """The pydantic model of a mission file for the entries registered now.
+
+    Given the parsed document ``data``, the model of that document: its unions hold only the
+    library entries the document names, so its validator compiles in a fraction of the time
+    the whole library's takes (a command pays for the entries its mission uses) and validates
+    the document exactly as the whole model does (each entry is checked by its own entry's
+    model either way). A document with an entry whose ``use`` is missing or unknown gets the
+    whole model, and its messages."""
+    every = _all_kinds()
+    if data is not None:
+        used = _kinds_used(data, every)
+        if used is not None:
+            return _mission_model(used)
+    return _mission_model(every)
 
 
 def json_schema() -> dict[str, Any]:
