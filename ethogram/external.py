@@ -1,13 +1,17 @@
-"""A learning session's coordinators decided from outside, one decision at a time: what the
+r"""A learning session's coordinators decided from outside, one decision at a time: what the
 Gymnasium environment (:mod:`ethogram.gym`, one agent) and the PettingZoo environment
 (:mod:`ethogram.pettingzoo`, every agent of every learner) are built on.
 
-Every Q coordinator of the session runs in external mode: at a decision point its ``act``
-returns ``None`` with the state in ``waiting``, and the tick loop (a generator,
-:func:`ethogram.sim.loop.tick_steps`) stops there until ``pending`` holds the action. So a
-decision made from outside happens exactly where ``ethogram learn`` would make it (``decide:``),
-and an episode ``k`` of seed ``s`` is the world of scenario ``k`` of ``ethogram learn --seed s``.
-Nothing is learned here (the tables do not change): the caller learns.
+Every Q coordinator of the session decides from outside
+(:meth:`~ethogram.learner.coordinator.QCoordinator.decide_from_outside`): at a decision point
+its ``act`` returns ``None`` with the state in ``waiting_state``, and the tick loop (the
+runtime's :meth:`~ethogram.missions.runtime.Runtime.steps`, a generator) stops there until the
+coordinator ``take``\ s the action. So a decision made from outside happens exactly where
+``ethogram learn`` would make it (``decide:``), and an episode ``k`` of seed ``s`` is the world
+of scenario ``k`` of ``ethogram learn --seed s``: the session begins and finishes it
+(:meth:`~ethogram.learner.session.Session.begin_scenario`, ``finish_scenario``, whose
+``terminal`` rule says whether it ended the task for an agent). Nothing is learned here (the
+tables do not change): the caller learns.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ import numpy as np
 from ethogram.learner.coordinator import QCoordinator
 from ethogram.learner.session import Seat, Session
 from ethogram.missions.loader import Mission
-from ethogram.sim.loop import Outcome, tick_steps
+from ethogram.sim.loop import Outcome
 
 __all__ = ["Decider", "ExternalSession", "bits_array"]
 
@@ -47,8 +51,7 @@ class Decider:
 
     def bits(self, state: int) -> int:
         """The trigger bits of a state (without the running action)."""
-        c = self.coordinator
-        return state // len(c.actions) if c.with_action else state
+        return self.coordinator.bits_of(state)
 
     def info(self, state: int, tick: int, **more: Any) -> dict[str, Any]:
         c = self.coordinator
@@ -68,8 +71,7 @@ class Decider:
 
     def last_state(self) -> int:
         """The state it ends the episode in: the bits it last saw, with its running action."""
-        c = self.coordinator
-        return c.state_of(c.bits_last, c.current) if c.bits_last >= 0 else c.s_dec
+        return self.coordinator.last_state()
 
 
 def bits_array(bits: int, k: int) -> np.ndarray:
@@ -89,7 +91,7 @@ class ExternalSession:
         chosen = self.session.seats[:seats] if seats is not None else self.session.seats
         self.deciders = [Decider(seat, seat.learner.coordinators[seat.agent]) for seat in chosen]
         for d in self.deciders:
-            d.coordinator.external = True
+            d.coordinator.decide_from_outside()
         self._steps: Iterator[int] | None = None
         #: The outcome of the episode, once it is over.
         self.outcome: Outcome | None = None
@@ -111,23 +113,18 @@ class ExternalSession:
         (None: the episode ended before any decision)."""
         self.close()
         s = self.session
-        rt = s.runtime
-        for L in s.learners.values():
-            L.begin(None, learning=False)
+        s.begin_scenario(episode, learning=False, explore=False)
         for d in self.deciders:
-            d.coordinator.pending = d.coordinator.waiting = None
             d.paid, d.state = 0.0, -1
-        rt.world.reset(episode)
-        for ctl in rt.controllers:
-            ctl.reset()
+        s.runtime.start(episode)
         self.outcome = None
-        self._steps = tick_steps(rt.world, rt.controllers, s.ticks, end_when=rt.end_when)
+        self._steps = s.runtime.steps(s.ticks)
         return self._advance()
 
     def decide(self, decider: Decider, action: int) -> Decider | None:
         """``decider`` (which waits) takes ``action``; the episode runs to the next decision of
         any decider: that one (None: the episode is over, see :attr:`outcome`)."""
-        decider.coordinator.pending = int(action)
+        decider.coordinator.take(int(action))
         return self._advance()
 
     def _advance(self) -> Decider | None:
@@ -141,26 +138,24 @@ class ExternalSession:
             return None
         agent = self.session.runtime.world.agents[index].name
         for d in self.deciders:
-            if d.agent == agent and d.coordinator.waiting is not None:
-                d.state = d.coordinator.waiting
+            waiting = d.coordinator.waiting_state
+            if d.agent == agent and waiting is not None:
+                d.state = waiting
                 return d
         raise AssertionError(f"agent {agent} waits, but none of its learners does")
 
     def _finish(self) -> None:
         """The episode is over: each learner settles (no update: it credits a team's pay of
         the last tick)."""
-        world = self.session.runtime.world
-        timeout = self.outcome is not None and self.outcome.outcome == "timeout"
-        for L in self.session.learners.values():
-            L.finish({a: not timeout or not world.agent(a).active for a in L.agents})
+        assert self.outcome is not None
+        self.session.finish_scenario(self.outcome.outcome)
 
     def terminated(self, decider: Decider) -> bool:
         """Whether the episode ended the task for ``decider``'s agent (an effect ended the
         scenario, the mission's end condition, the agent is gone or stopped), rather than the
         tick limit cutting it short."""
         assert self.outcome is not None
-        agent = self.session.runtime.world.agent(decider.agent)
-        return self.outcome.outcome != "timeout" or not agent.active
+        return self.session.terminal(self.outcome.outcome, decider.agent)
 
     def close(self) -> None:
         if self._steps is not None:

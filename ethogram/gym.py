@@ -149,7 +149,8 @@ class MissionEnv(gym.Env):  # type: ignore[type-arg]
         c = d.coordinator
         nxt = self.external.decide(d, int(action))
         reward = d.earned()
-        more = {"ticks": c.tau, "discounted_reward": c.acc}
+        ticks, discounted = c.elapsed
+        more = {"ticks": ticks, "discounted_reward": discounted}
         tick = self.external.tick
         if nxt is not None:
             return self._obs(d.state), reward, False, False, d.info(d.state, tick, **more)

@@ -146,11 +146,11 @@ class QCoordinator:
         #: Set per scenario by :meth:`begin`: the exploration stream (None: greedy, no learning).
         self.rng: random.Random | None = None
         self.learning = True
-        #: Decisions from outside (the Gymnasium environment): at a decision point :meth:`act`
-        #: returns None, with the state in :attr:`waiting`, until :attr:`pending` holds the action.
-        self.external = False
-        self.pending: int | None = None
-        self.waiting: int | None = None
+        # Decisions from outside (see decide_from_outside): the state waiting for an action,
+        # and the action given.
+        self._external = False
+        self._pending: int | None = None
+        self._waiting: int | None = None
         self.stats = ScenarioStats()
         self._reset_scenario()
 
@@ -173,6 +173,7 @@ class QCoordinator:
         self.stats = ScenarioStats()
         self._reset_scenario()
         self._got = self._tick = -1
+        self._pending = self._waiting = None
         if self.purse is not None:
             self.purse.clear()
 
@@ -222,8 +223,8 @@ class QCoordinator:
             or (self.timeout is not None and self.tau >= self.timeout)
         ):
             s = self.state_of(bits, self.current)
-            if self.external and self.pending is None:
-                self.waiting = s
+            if self._external and self._pending is None:
+                self._waiting = s
                 return None
             self._decide(p, s)
         self.bits_last = bits
@@ -251,10 +252,10 @@ class QCoordinator:
         st = self.stats
         if self.started and self.learning:
             self._update(s)
-        if self.external:
-            assert self.pending is not None
-            a, explored = self.pending, False
-            self.pending = self.waiting = None
+        if self._external:
+            assert self._pending is not None
+            a, explored = self._pending, False
+            self._pending = self._waiting = None
         else:
             a, explored = L.choose(s, self.rng)
         st.decisions += 1
@@ -306,13 +307,49 @@ class QCoordinator:
             self._collect(self._tick)  # the last tick's team pay counts, learning or not
         if not self.started or not self.learning:
             return
-        last = self.state_of(self.bits_last, self.current) if self.bits_last >= 0 else self.s_dec
+        last = self.last_state()
         L = self.learner
         if terminal:
             self._update(None if L.absorbing else last)
         elif L.truncation_bootstrap:
             self._update(last)
         self.started = False
+
+    def last_state(self) -> int:
+        """The state the scenario ends in: the bits last seen with the running action (the
+        decision's state if no tick ran since; -1 before the first decision)."""
+        if self.bits_last >= 0:
+            return self.state_of(self.bits_last, self.current)
+        return self.s_dec
+
+    def bits_of(self, state: int) -> int:
+        """A state's trigger bits (without the running action)."""
+        return state // len(self.actions) if self.with_action else state
+
+    # -- decisions from outside (ethogram.external: the Gymnasium and PettingZoo environments) -
+    def decide_from_outside(self, on: bool = True) -> None:
+        """From now on (``on``) the actions come from outside: at a decision point :meth:`act`
+        returns ``None`` (the tick loop yields) with the state in :attr:`waiting_state`, until
+        :meth:`take` gives the action; the decision is then made exactly where the table would
+        have made it (``decide:``), updating it as usual when learning."""
+        self._external = on
+
+    @property
+    def waiting_state(self) -> int | None:
+        """The state whose action it waits for (None: it does not wait)."""
+        return self._waiting
+
+    def take(self, action: int) -> None:
+        """The action (an index into :attr:`actions`) for the decision it waits for."""
+        if not 0 <= action < len(self.actions):
+            raise ValueError(f"action {action} is not one of 0..{len(self.actions) - 1}")
+        self._pending = int(action)
+
+    @property
+    def elapsed(self) -> tuple[int, float]:
+        """Since the last decision: the ticks its action ran, and the reward summed over them
+        (discounted per tick under ``discount: per_tick``)."""
+        return self.tau, self.acc
 
     @property
     def finished(self) -> bool:

@@ -483,16 +483,32 @@ class Session:
     ) -> Any:
         """Scenario ``k`` (0-based): returns the run's :class:`RunResult`. ``observer`` sees
         every tick (a recording's replay)."""
+        self.begin_scenario(k, learning=learning, explore=explore)
+        result = self.runtime.run(episode=k, ticks=self.ticks, observer=observer)
+        self.finish_scenario(result.outcome)
+        return result
+
+    def begin_scenario(self, k: int, *, learning: bool = True, explore: bool = True) -> None:
+        """Every learner begins scenario ``k`` (0-based): the learners this session learns
+        explore with their streams of ``k`` (``explore``) and update their tables
+        (``learning``); the others choose greedily and learn nothing. (What
+        :meth:`run_scenario` does before the run; an environment that runs the world itself,
+        :mod:`ethogram.external`, calls it, then :meth:`finish_scenario`.)"""
         for name, L in self.learners.items():
             mine = name in self.learning
             L.begin(k if explore and mine else None, learning and mine)
-        result = self.runtime.run(episode=k, ticks=self.ticks, observer=observer)
-        world = self.runtime.world
+
+    def terminal(self, outcome: str, agent: str) -> bool:
+        """Whether a scenario that ended with ``outcome`` (a :class:`RunResult`'s) ended the task
+        for ``agent``: an effect ended the scenario, the mission's end condition held, the agent
+        is gone or stopped; not when the tick limit cut it short (a truncation)."""
+        return outcome != "timeout" or not self.runtime.world.agent(agent).active
+
+    def finish_scenario(self, outcome: str) -> None:
+        """The scenario ended with ``outcome``: every learner settles its agents' last
+        decisions, each terminal or truncated as :meth:`terminal` says."""
         for L in self.learners.values():
-            L.finish(
-                {a: result.outcome != "timeout" or not world.agent(a).active for a in L.agents}
-            )
-        return result
+            L.finish({a: self.terminal(outcome, a) for a in L.agents})
 
     def _state(self) -> dict[str, Any]:
         return {name: self.learners[name].state() for name in self.learning}

@@ -9,7 +9,7 @@ reset world, so a learning session pays for construction once.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,7 +23,7 @@ from ethogram.missions.learners import learner_specs
 from ethogram.missions.loader import Mission
 from ethogram.sim import rng
 from ethogram.sim.errors import UserError
-from ethogram.sim.loop import Outcome, TickObserver, run_ticks
+from ethogram.sim.loop import Outcome, TickObserver, run_ticks, tick_steps
 from ethogram.sim.obstacles import CoverageError, Disc, PlacementError, Polygon, scatter
 from ethogram.sim.params import BuildContext
 from ethogram.sim.percept import Percept
@@ -550,14 +550,42 @@ class Runtime:
         self, episode: int = 0, ticks: int | None = None, observer: TickObserver | None = None
     ) -> RunResult:
         """Run one scenario from the start positions; ``ticks`` defaults to the mission's."""
+        self.start(episode)
+        outcome = run_ticks(
+            self.world,
+            self.controllers,
+            self._limit(ticks),
+            end_when=self.end_when,
+            observer=observer,
+        )
+        return self.result(outcome, episode)
+
+    def start(self, episode: int = 0) -> None:
+        """Put the world back at its start for scenario ``episode`` (its noise keyed on the seed
+        and ``episode``) and every controller with it (behaviours restart, triggers forget):
+        what :meth:`run` does first, and what a caller that drives the ticks itself with
+        :meth:`steps` does before."""
         self.world.reset(episode)
         for c in self.controllers:
             c.reset()
-        limit = int(self.mission.model.ticks if ticks is None else ticks)
-        outcome = run_ticks(
-            self.world, self.controllers, limit, end_when=self.end_when, observer=observer
+
+    def steps(
+        self, ticks: int | None = None, observer: TickObserver | None = None
+    ) -> Generator[int, None, Outcome]:
+        """The ticks of the scenario :meth:`start` began, as a generator
+        (:func:`ethogram.sim.loop.tick_steps`): it yields the index of an agent whose
+        coordinator waits for a decision from outside, and returns the :class:`Outcome` (the
+        same end rules as :meth:`run`; ``ticks`` defaults to the mission's)."""
+        return tick_steps(
+            self.world,
+            self.controllers,
+            self._limit(ticks),
+            end_when=self.end_when,
+            observer=observer,
         )
-        return self.result(outcome, episode)
+
+    def _limit(self, ticks: int | None) -> int:
+        return int(self.mission.model.ticks if ticks is None else ticks)
 
     def result(self, outcome: Outcome, episode: int = 0) -> RunResult:
         agents = {}
