@@ -48,10 +48,13 @@ class DifferentialDrive:
     - ``turn_rate`` (rad/s): the fastest it turns on the spot or while driving;
     - ``acceleration`` (m/s^2): the largest change of forward speed per second (braking too);
     - ``heading`` (rad): where it points now (kept here by :meth:`steer`);
-    - ``v`` (m/s): the forward speed it drives at now.
+    - ``v`` (m/s): the forward speed it drives at now;
+    - ``ask_x``, ``ask_y`` (m/s): the world-frame command it was last given (by
+      :meth:`control`): what the behaviour asked for, which a recording draws as the agent's
+      command while the body turns towards it.
     """
 
-    __slots__ = ("acceleration", "heading", "top_speed", "turn_rate", "v")
+    __slots__ = ("acceleration", "ask_x", "ask_y", "heading", "top_speed", "turn_rate", "v")
 
     def __init__(
         self, top_speed: float, turn_rate: float, acceleration: float, heading: float = 0.0
@@ -61,15 +64,19 @@ class DifferentialDrive:
         self.acceleration = acceleration
         self.heading = heading
         self.v = 0.0
+        self.ask_x = self.ask_y = 0.0
 
     def reset(self, heading: float) -> None:
         """Standing still, pointing at ``heading`` (rad)."""
         self.heading = heading
         self.v = 0.0
+        self.ask_x = self.ask_y = 0.0
 
     def control(self, vx: float, vy: float, heading: float, dt: float) -> tuple[float, float]:
         """``(v, omega)`` (m/s, rad/s) that follow the world-frame command ``(vx, vy)`` (m/s)
         from ``heading`` (rad) over one tick of ``dt`` s (see the module docstring)."""
+        self.ask_x = vx
+        self.ask_y = vy
         speed = math.hypot(vx, vy)
         if speed > 1e-9:
             err = wrap_angle(math.atan2(vy, vx) - heading)

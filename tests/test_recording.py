@@ -3,8 +3,10 @@ CLI's recording flags; a Ctrl-C mid-run; the real viewer under Xvfb."""
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import json
+import math
 import os
 import shutil
 import signal
@@ -20,6 +22,7 @@ from limits import HANG_S, free_port
 
 import ethogram
 from ethogram.recording import ScenarioSelection
+from ethogram.sim.drive import wrap_angle
 
 rerun_chunk = pytest.importorskip("rerun.chunk")
 
@@ -607,3 +610,78 @@ def test_the_real_viewer_shows_a_recording(tmp_path: Path, run_rrd) -> None:
     # not blank: the map, the road and the panels make a varied picture
     assert img.std() > 10
     assert len(np.unique(img.reshape(-1, 3)[::97], axis=0)) > 50
+
+
+ROVER = """\
+mission: rover
+ticks: 120
+world:
+  size: [40, 40]
+  walls: false
+agents:
+  rover:
+    start: [5, 5]
+    heading: 180
+    max_speed: 1.5
+    drive: differential
+    turn_rate: 45
+    acceleration: 0.5
+    fsa: go
+triggers:
+  THERE: {use: AtGoal, goal: [30, 20], tolerance: 0.5}
+assemblages:
+  GO: {use: GoTo, goal: [30, 20]}
+fsa:
+  go:
+    start: GO
+    states:
+      GO: {run: GO, go: [{if: THERE, to: DONE}]}
+      DONE: {run: null, final: true}
+"""
+
+
+def test_a_differential_base_is_drawn_turned_by_its_heading_and_commanded_where_it_is_asked(
+    tmp_path: Path,
+) -> None:
+    """A differential base facing away from its goal turns before it drives: its body is drawn
+    turned by the heading the world keeps (to within the 3-degree rows), not by its velocity,
+    which is nil while it turns; its command arrow points where its assemblage asks."""
+    from recordings import temporal
+
+    from ethogram.missions.runtime import Runtime
+    from ethogram.recording import record_run
+
+    f = tmp_path / "rover.yaml"
+    f.write_text(ROVER)
+    mission = ethogram.load(f)
+
+    class Headings:
+        def __init__(self) -> None:
+            self.rows: list[tuple[float, float]] = []
+
+        def on_tick(self, world) -> None:
+            ag = world.agents[0]
+            self.rows.append((ag.heading, math.hypot(ag.cmd_x, ag.cmd_y)))
+
+    trace = Headings()
+    Runtime(mission).run(observer=trace)
+    record_run(Runtime(mission), tmp_path / "rover.rrd")
+    ticks, quats = temporal(
+        tmp_path / "rover.rrd", "/world/map/agents/rover/body", "Transform3D:quaternion"
+    )
+    drawn = {t: 2 * math.atan2(q[0][2], q[0][3]) for t, q in zip(ticks, quats, strict=True)}
+    # it turns on the spot first (its speed stays 0 while the goal is more than 90 degrees off)
+    turning = [t for t, (_, v) in enumerate(trace.rows) if v < 1e-9 and t < 10]
+    assert len(turning) >= 3
+    assert len([t for t in drawn if t <= turning[-1]]) >= 3  # drawn turning, not standing
+    at = sorted(drawn)
+    for t, (heading, _) in enumerate(trace.rows):
+        shown = drawn[at[bisect.bisect_right(at, t) - 1]]
+        assert abs(wrap_angle(shown - heading)) <= math.radians(1.5) + 1e-6
+    ticks, vectors = temporal(
+        tmp_path / "rover.rrd", "/world/map/agents/rover/command", "Arrows2D:vectors"
+    )
+    vx, vy = vectors[0][0]
+    assert ticks[0] == 0
+    assert math.isclose(math.atan2(vy, vx), math.atan2(15, 25), abs_tol=1e-3)
+    assert math.isclose(math.hypot(vx, vy), 1.5 * 3.0, rel_tol=1e-3)  # 3 s at top speed

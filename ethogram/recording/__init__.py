@@ -7,13 +7,14 @@ a :class:`Plan`):
   view). Static: the world's bounds, a metre grid and its numbers, walls, obstacles (discs,
   polygons), the obstacle field's box, roads, places, a legend below the map. Per tick: each
   agent (``/world/map/agents/<name>``, moved by a transform) with its body turned by its
-  heading, its label (``agent: STATE``, placed apart from the other agents' labels), its sensor
-  range (cut to the map when it is large), its command vector and each motor schema's weighted
-  vector of the running assemblage (coloured by schema; drawn as the distance covered in
-  ``ARROW_SECONDS`` = 3 s; an "infinite" repulsion at twice the top speed), the point its
-  assemblage aims at (an intercept point, a goal); its trail (``/world/map/trails/<name>``: the
-  path since the run began, a point every 5 ticks, redrawn every 25 ticks, fading with age);
-  objects.
+  heading (the world's: where a differential base points), its label (``agent: STATE``,
+  placed apart from the other agents' labels), its sensor range (cut to the map when it is
+  large), its command vector (what its behaviour asks, which a differential base turns
+  towards) and each motor schema's weighted vector of the running assemblage (coloured by
+  schema; drawn as the distance covered in ``ARROW_SECONDS`` = 3 s; an "infinite" repulsion
+  at twice the top speed), the point its assemblage aims at (an intercept point, a goal); its
+  trail (``/world/map/trails/<name>``: the path since the run began, a point every 5 ticks,
+  redrawn every 25 ticks, fading with age); objects.
 - ``/fsa/<agent>``: the agent's state as a ``StateChange`` (a state timeline); ``/replay`` the
   scenario a learning session's replay is.
 - ``/triggers/<agent>/<NAME>``: each trigger's value when it was evaluated (``NAME`` / ``not

@@ -336,9 +336,18 @@ class RunRecorder:
                 zip(self.world.agents, self.rt.controllers, self.buffers, strict=True)
             )
         ]
-        # what on_tick reads of each agent still in the run, unpacked in one step
+        # what on_tick reads of each agent still in the run, unpacked in one step (a
+        # differential base's drive: its command is what the behaviour asked it, not the
+        # velocity along its heading)
         self._live = [
-            (tr, tr.agent, tr.controller, tr.buf, tuple((t.trigger, t) for t in triggers))
+            (
+                tr,
+                tr.agent,
+                tr.controller,
+                tr.buf,
+                tuple((t.trigger, t) for t in triggers),
+                getattr(tr.agent, "drive", None),
+            )
             for tr, triggers in zip(self._tracks, self._triggers, strict=True)
         ]
         for triggers in self._triggers:
@@ -370,7 +379,7 @@ class RunRecorder:
                 b.stretches += (tick, len(b.rows) // ROW)
         self._next_tick = tick + 1
         gone = False
-        for tr, ag, c, b, triggers in self._live:
+        for tr, ag, c, b, triggers, drive in self._live:
             # The state, hence the running assemblage, changes only with a logged transition.
             if tr.log_seen != len(c.log) or tr.leaf is None:
                 self._state_changed(tr, tick)
@@ -380,8 +389,20 @@ class RunRecorder:
                     pt = mark(p)
                     if pt is not None:
                         b.mark += pt
-            # the position, the command; the schema vectors went to b.comp as the agent acted
-            b.rows += (ag.x, ag.y, ag.cmd_x, ag.cmd_y, len(b.comp), len(b.mark))
+            # the position, the command, the heading; the schema vectors went to b.comp as the
+            # agent acted
+            if drive is None:
+                b.rows += (ag.x, ag.y, ag.cmd_x, ag.cmd_y, ag.heading, len(b.comp), len(b.mark))
+            else:
+                b.rows += (
+                    ag.x,
+                    ag.y,
+                    drive.ask_x,
+                    drive.ask_y,
+                    ag.heading,
+                    len(b.comp),
+                    len(b.mark),
+                )
             if triggers:  # each trigger's value when evaluated this tick, kept when it changes
                 stamp = ag.percept.stamp
                 for tg, trig in triggers:
@@ -498,7 +519,7 @@ class RunRecorder:
         outcome. The data goes out at the next :meth:`flush`."""
         tick = (result.ticks if result is not None else self.world.tick) + self.tick_offset
         self._last_tick = tick
-        for _, ag, _, b, _ in self._live:
+        for _, ag, _, b, _, _ in self._live:
             b.finals += (tick, ONLY_POSITION, ag.x, ag.y)  # its command stays
             self._sample(b)
             b.paths[-1] += (ag.x, ag.y)

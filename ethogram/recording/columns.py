@@ -57,10 +57,10 @@ def _run_columns(batch: _RunBatch) -> list[tuple[str, Index, str, dict[str, Any]
     for i, (name, max_speed, b) in enumerate(batch.agents):
         base = f"world/map/agents/{name}"
         if len(b.rows) or b.finals or b.clears:
-            pos_ticks, pos, act_ticks, cmd = _dense_columns(send, index, starts, base, max_speed, b)
-            _heading_column(
-                send, index, starts, base, st.headings[i], batch.headings[i], act_ticks, cmd
+            pos_ticks, pos, act_ticks, heading = _dense_columns(
+                send, index, starts, base, max_speed, b
             )
+            _heading_column(send, index, starts, base, batch.headings[i], act_ticks, heading)
             if st.sensors[i] and b.trail:
                 at = np.array(b.trail, dtype=np.int64).reshape(-1, 3)[:, 0]
                 _sensor_column(send, index, base, st, st.sensors[i], at, pos_ticks, pos)
@@ -152,8 +152,8 @@ def _dense_columns(
     b: _AgentBuffer,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """An agent's dense rows: its positions, commands, schema vectors and aim points (``starts``:
-    the first tick of each run). Returns the ticks and positions, the ticks and commands (with
-    the rows :meth:`RunRecorder.end` added)."""
+    the first tick of each run). Returns the ticks and positions, the ticks and headings of the
+    commands (with the rows :meth:`RunRecorder.end` added: no heading, NaN)."""
     rows = np.asarray(b.rows, dtype=np.float64).reshape(-1, ROW)
     n = len(rows)
     # each row's tick, from the stretches of consecutive ticks
@@ -161,7 +161,7 @@ def _dense_columns(
     lengths = np.diff(first[:, 1], append=n)
     ticks = np.arange(n, dtype=np.int64) + np.repeat(first[:, 0] - first[:, 1], lengths)
     _aim_column(send, index, starts, base, b, rows, ticks, first)
-    ends = rows[:, 4].astype(np.int64)  # where each row's schema vectors end
+    ends = rows[:, 5].astype(np.int64)  # where each row's schema vectors end
     per_row = np.diff(ends, prepend=0)
     # (a tick cut short by Ctrl-C may have left vectors no row refers to)
     comp = b.comp[: ends[-1] if n else 0].reshape(-1, 2) * _gains(b, ticks, per_row >> 1)[:, None]
@@ -176,18 +176,21 @@ def _dense_columns(
         pos_ticks, pos = pos_ticks[order], pos[order]
         act_ticks = np.concatenate([ticks, gone[:, 0].astype(np.int64)])
         cmd = np.concatenate([rows[:, 2:4], np.zeros((len(gone), 2))])
+        heading = np.concatenate([rows[:, 4], np.full(len(gone), np.nan)])
         per_row = np.concatenate([per_row, np.zeros(len(gone), dtype=np.int64)])
         order = np.argsort(act_ticks, kind="stable")
         act_ticks, cmd, per_row = act_ticks[order], cmd[order], per_row[order]
+        heading = heading[order]
         # the schema vectors stay in order: the added rows have none
     else:
         pos_ticks, pos, act_ticks, cmd = ticks, rows[:, :2], ticks, rows[:, 2:4]
+        heading = rows[:, 4]
     if len(pos):
         xyz = np.zeros((len(pos), 3), dtype=np.float32)  # rerun's own precision
         xyz[:, :2] = pos
         send(base, index(pos_ticks), "Transform3D", translation=xyz)
     if not len(act_ticks):
-        return pos_ticks, pos, act_ticks, cmd
+        return pos_ticks, pos, act_ticks, heading
     idx = index(act_ticks)
     # Vectors are drawn as the distance they would cover in ARROW_SECONDS.
     send(f"{base}/command", idx, "Arrows2D", vectors=(cmd * ARROW_SECONDS).astype(np.float32))
@@ -199,7 +202,7 @@ def _dense_columns(
     big = norm > cap
     comp[big] *= (cap / norm[big])[:, None]
     send(f"{base}/schemas", idx, "Arrows2D", per_row >> 1, vectors=comp.astype(np.float32))
-    return pos_ticks, pos, act_ticks, cmd
+    return pos_ticks, pos, act_ticks, heading
 
 
 def _gains(b: _AgentBuffer, ticks: np.ndarray, vectors: np.ndarray) -> np.ndarray:
@@ -229,7 +232,7 @@ def _aim_column(
 ) -> None:
     """An agent's aim points, relative to it: a row each tick it aims, a clearing row when it
     stops, at a run's start and at its death."""
-    points = np.diff(rows[:, 5].astype(np.int64), prepend=0) >> 1  # each row's aim points
+    points = np.diff(rows[:, 6].astype(np.int64), prepend=0) >> 1  # each row's aim points
     aiming = points > 0
     before = np.empty(len(rows), dtype=bool)
     before[1:] = aiming[:-1]
@@ -238,7 +241,7 @@ def _aim_column(
     if len(first) and first[0, 1] == 0 and first[0, 0] not in starts:
         before[0] = b.aimed_before
     emit = aiming | before
-    used = int(rows[-1, 5]) if len(rows) else 0  # (and aim points)
+    used = int(rows[-1, 6]) if len(rows) else 0  # (and aim points)
     mark = np.asarray(b.mark[:used], dtype=np.float64).reshape(-1, 2)
     mark = mark - np.repeat(rows[:, :2], points, axis=0)
     clears = np.asarray(b.clears, dtype=np.int64)
@@ -293,19 +296,18 @@ def _heading_column(
     index: Callable[[Any], Index],
     starts: np.ndarray,
     base: str,
-    start_heading: float,
     before: float,
     ticks: np.ndarray,
-    cmd: np.ndarray,
+    heading: np.ndarray,
 ) -> None:
-    """The body's heading (the direction it last moved in, as the world keeps it), a row at each
-    run's start and where it turns by ``_HEADING_STEP``: a rotation of ``{base}/body``."""
+    """The body's heading as the world keeps it (the direction a holonomic agent last moved in,
+    where a differential base points), a row at each run's start and where it turns by
+    ``_HEADING_STEP``: a rotation of ``{base}/body``. ``heading`` is NaN where the agent
+    stopped commanding (the heading holds); ``before``: the heading before the first row."""
     if not len(ticks):
         return
-    moving = np.hypot(cmd[:, 0], cmd[:, 1]) > 1e-6
-    angle = np.where(moving, np.arctan2(cmd[:, 1], cmd[:, 0]), np.nan)
+    angle = np.array(heading, dtype=np.float64)
     first = np.isin(ticks, starts)
-    angle[first & ~moving] = start_heading
     if np.isnan(angle[0]):
         angle[0] = before
     filled = np.flatnonzero(~np.isnan(angle))

@@ -19,8 +19,9 @@ class _AgentBuffer:
     # Dense rows are flat lists of numbers: no object per row for the garbage collector to scan.
     # (Lists, not array.array: extending an array by a tuple is twice as slow, measured.) They
     # become arrays when taken for a batch (see take()).
-    #: per tick: x, y, command x, y, and where the tick's schema vectors end in ``comp`` and
-    #: its aim points in ``mark``
+    #: per tick: x, y, command x, y (what the behaviour asked, clipped: a differential
+    #: base's before it turns), the body's heading (rad), and where the tick's schema vectors
+    #: end in ``comp`` and its aim points in ``mark``
     rows: Floats = field(default_factory=list)
     #: the running assemblage's member vectors, x, y each, before their gains, appended by the
     #: assemblage itself (see :attr:`~ethogram.assemblages.Assemblage.record`); the same list
@@ -85,7 +86,7 @@ class _AgentBuffer:
 
 
 #: Numbers in a dense row (see :attr:`_AgentBuffer.rows`).
-ROW = 6
+ROW = 7
 #: A final row with a position and no command (the end of a run: the command stays).
 ONLY_POSITION = 0
 #: A final row with a command and no position (a destroyed agent stops commanding).
