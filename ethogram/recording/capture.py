@@ -38,6 +38,10 @@ from ethogram.recording.style import (
 )
 from ethogram.streams import Sink
 
+#: The heading mark's draw order: over the body's disc (rerun draws 2D points at 30, over
+#: line strips at 20), so the mark shows across the disc, not only its tip past the edge.
+_OVER_POINTS = 35.0
+
 
 class _Trigger:
     """A named trigger an agent's behaviour can evaluate, with its rows so far: its value when
@@ -214,6 +218,7 @@ class RunRecorder:
                 strips=[[[0.15 * r, 0], [r, 0]]],
                 radii=[max(0.12 * r, 0.0012 * max(w, h))],
                 colors=_u32(0xFFFFFFD0),
+                draw_order=_OVER_POINTS,  # on the disc (points are drawn over lines)
                 static=True,
             )
             log(
