@@ -682,9 +682,10 @@ class _Progress:
         self.recent = ([*self.recent, bool(row.rewarded)])[-20:]
         self.changes += row.policy_changes
         rate = sum(self.recent) / len(self.recent)
+        schedules = "".join(f"{k} {v:.3f}  " for k, v in row.schedules.items())
         info = (
-            f"reward rate {rate:.2f} (last {len(self.recent)})  epsilon {row.epsilon:.3f}  "
-            f"alpha {row.alpha:.3f}  policy changes {self.changes}"
+            f"reward rate {rate:.2f} (last {len(self.recent)})  {schedules}"
+            f"policy changes {self.changes}"
         )
         if self.bar is not None:
             self.bar.update(self.task, completed=row.scenario, info=info)

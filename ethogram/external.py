@@ -24,6 +24,7 @@ import numpy as np
 
 from ethogram.learner.coordinator import QCoordinator
 from ethogram.learner.session import Seat, Session
+from ethogram.missions.errors import Diagnostic, MissionError
 from ethogram.missions.loader import Mission
 from ethogram.sim.loop import Outcome
 
@@ -89,6 +90,20 @@ class ExternalSession:
         self.mission = mission
         self.session = Session(mission, seed, ticks=ticks, evaluate=0)
         chosen = self.session.seats[:seats] if seats is not None else self.session.seats
+        refused = [
+            Diagnostic(
+                mission.source.origin(seat.learner.spec.path),
+                seat.learner.spec.path,
+                f"learner '{seat.learner.name}' (a {seat.learner.kind}) cannot take its "
+                "decisions from outside: the environments drive Q coordinators (QLearning and "
+                "the kinds built on it)",
+                code="learn",
+            )
+            for seat in chosen
+            if not isinstance(seat.learner.coordinators[seat.agent], QCoordinator)
+        ]
+        if refused:
+            raise MissionError(list({d.message: d for d in refused}.values()))
         self.deciders = [Decider(seat, seat.learner.coordinators[seat.agent]) for seat in chosen]
         for d in self.deciders:
             d.coordinator.decide_from_outside()

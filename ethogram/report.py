@@ -82,6 +82,19 @@ def policy_table(res: Any) -> Any:
     from rich import box
     from rich.table import Table
 
+    if not res.q:  # a learner without a value per state and action: what it says it learned
+        t = Table(
+            box=box.SIMPLE_HEAD,
+            title=f"learned after {res.scenarios} scenarios",
+            title_justify="left",
+            show_edge=False,
+            show_header=False,
+        )
+        t.add_column("")
+        t.add_column("")
+        for k, v in res.learned.items():
+            t.add_row(k, _compact(v))
+        return t
     t = Table(
         box=box.SIMPLE_HEAD,
         title=f"Q-table after {res.scenarios} scenarios",
@@ -128,10 +141,13 @@ def learn_summary(res: Any) -> str:
     else:
         conv = f"converged at scenario {res.converged_at} (the policy never changed after)"
     lines.append(conv + "; " + evaluation_line(res.evaluation))
-    pol = ", ".join(f"{s} {a}" for s, a in res.policy_map().items())
-    match = f" = {', '.join(res.matches)}" if res.matches else ""
-    lines.append(f"policy: {pol}{match}")
-    if res.unvisited:
+    if res.policy:
+        pol = ", ".join(f"{s} {a}" for s, a in res.policy_map().items())
+        match = f" = {', '.join(res.matches)}" if res.matches else ""
+        lines.append(f"policy: {pol}{match}")
+    else:
+        lines.append("policy: none as transitions (this kind of learner does not export one)")
+    if res.unvisited and res.q:
         lines.append(
             f"never visited: {', '.join(res.unvisited)} (rows keep their initial "
             "random values; reference policies are matched on visited states)"
@@ -139,8 +155,20 @@ def learn_summary(res: Any) -> str:
     for w in res.warnings:
         lines.append(f"warning: {w}")
     if res.out is not None:
-        lines.append(f"outputs: {res.out}/ (q.json, metrics.csv, policy.yaml, session.json)")
+        files = "q.json, metrics.csv, " + ("policy.yaml, " if res.exportable else "")
+        lines.append(f"outputs: {res.out}/ ({files}session.json)")
     return "\n".join(lines)
+
+
+def _compact(v: Any) -> str:
+    """A learned value in one line: numbers to 4 significant digits, mappings as k=v."""
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, dict):
+        return ", ".join(f"{k}={_compact(x)}" for k, x in v.items())
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_compact(x) for x in v) + "]"
+    return str(v)
 
 
 def evaluation_line(ev: Any) -> str:

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["LearnWarning", "session_warnings"]
+__all__ = ["EPSILON_OPTIONS", "Q_SCHEDULES", "LearnWarning", "session_warnings", "task_warnings"]
 
 #: Below this, a learning rate or an exploration rate no longer does anything that matters.
 FROZEN = 1e-3
@@ -31,11 +31,54 @@ class LearnWarning:
         return f"{self.message} (change: {', '.join(self.options)})"
 
 
-def _first_below(rows: Sequence[Any], attr: str) -> int | None:
+def _first_below(rows: Sequence[Any], name: str) -> int | None:
     for r in rows:
-        if getattr(r, attr) < FROZEN:
+        v = r.schedules.get(name)
+        if v is not None and v < FROZEN:
             return int(r.scenario)
     return None
+
+
+#: The options that change how a Q-learner explores (epsilon-greedy).
+EPSILON_OPTIONS = ("epsilon", "epsilon_decay", "epsilon_decay_on")
+
+#: A Q-learner's decaying schedules: name, what it is, what its end means, its options.
+Q_SCHEDULES: tuple[tuple[str, str, str, tuple[str, ...]], ...] = (
+    ("alpha", "the learning rate", "the table hardly changes", ("alpha_decay", "alpha_decay_on")),
+    ("epsilon", "the exploration rate", "the learner hardly explores", EPSILON_OPTIONS[1:]),
+)
+
+
+def task_warnings(
+    rows: Sequence[Any], evaluation: Any = None, explore: tuple[str, ...] = ()
+) -> list[LearnWarning]:
+    """The warnings any learner gets, whatever its kind: no reward in the session's second
+    half, and an evaluation never rewarded. ``explore`` names the kind's options that make it
+    explore more (none: the warnings name only the mission's own keys)."""
+    out: list[LearnWarning] = []
+    n = len(rows)
+    if not n:
+        return out
+    last = [r for r in rows if r.scenario > n - n // 2] if n >= 2 else list(rows)
+    if not any(r.rewarded for r in last):
+        out.append(
+            LearnWarning(
+                "never-rewarded",
+                f"no scenario was rewarded in the last {len(last)} of {n}: the learner has "
+                "nothing to learn from",
+                ("reward", "ticks", "scenarios", *explore[:1], "actions"),
+            )
+        )
+    if evaluation is not None and evaluation.scenarios and not evaluation.rewarded:
+        out.append(
+            LearnWarning(
+                "evaluation-unrewarded",
+                f"the greedy policy was rewarded in none of {evaluation.scenarios} evaluation "
+                "scenarios: it has not learned the task, whatever its convergence",
+                ("reward", "scenarios", "ticks", "actions"),
+            )
+        )
+    return out
 
 
 def session_warnings(
@@ -46,10 +89,16 @@ def session_warnings(
     tries: Sequence[Sequence[int]] | None,
     updates: int,
     evaluation: Any = None,
+    *,
+    explore: tuple[str, ...] = EPSILON_OPTIONS,
+    schedules: Sequence[tuple[str, str, str, tuple[str, ...]]] = Q_SCHEDULES,
 ) -> list[LearnWarning]:
-    """The warnings for a session's ``rows`` (one per scenario, with ``scenario``, ``rewarded``,
-    ``alpha``, ``epsilon``), its ``learn`` block, the decisions per state and action (``tries``,
-    None if unknown), the number of table ``updates`` and its ``evaluation`` (or None)."""
+    """A Q-learner's warnings for a session's ``rows`` (one per scenario, with ``scenario``,
+    ``rewarded`` and its ``schedules``), its ``learn`` block, the decisions per state and
+    action (``tries``, None if unknown), the number of table ``updates`` and its
+    ``evaluation`` (or None). ``explore`` names the options that make it explore more and
+    ``schedules`` its decaying rates (name, what it is, what its end means, its options): a
+    kind built on the Q-learner that explores otherwise passes its own (see docs/plugins.md)."""
     out: list[LearnWarning] = []
     n = len(rows)
     if not n:
@@ -67,33 +116,21 @@ def session_warnings(
             )
         )
     half = n / 2
-    for attr, opts in (
-        ("alpha", ("alpha_decay", "alpha_decay_on", *general)),
-        ("epsilon", ("epsilon_decay", "epsilon_decay_on")),
-    ):
-        at = _first_below(rows, attr)
+    for name, what, means, opts in schedules:
+        at = _first_below(rows, name)
         if at is not None and at <= half:
-            what = "learning rate" if attr == "alpha" else "exploration rate"
-            clock = getattr(learn, f"{attr}_decay_on")
+            clock = getattr(learn, f"{name}_decay_on", None)
+            per = f" (it decays once per {clock})" if clock else ""
             out.append(
                 LearnWarning(
-                    f"{attr}-frozen",
-                    f"{attr} (the {what}) fell below {FROZEN:g} by scenario {at} of {n} "
-                    f"(it decays once per {clock}): after that the "
-                    + ("table hardly changes" if attr == "alpha" else "learner hardly explores"),
-                    opts,
+                    f"{name}-frozen",
+                    f"{name} ({what}) fell below {FROZEN:g} by scenario {at} of {n}{per}: "
+                    f"after that {means}",
+                    (*opts, *general) if name == "alpha" else opts,
                 )
             )
-    last = [r for r in rows if r.scenario > n - n // 2] if n >= 2 else list(rows)
-    if not any(r.rewarded for r in last):
-        out.append(
-            LearnWarning(
-                "never-rewarded",
-                f"no scenario was rewarded in the last {len(last)} of {n}: the learner has "
-                "nothing to learn from",
-                ("reward", "ticks", "scenarios", "epsilon", "actions"),
-            )
-        )
+    task = task_warnings(rows, evaluation, explore)
+    out += [w for w in task if w.code == "never-rewarded"]
     if tries is not None:
         untried = []
         for s, row in zip(states, tries, strict=True):
@@ -110,16 +147,14 @@ def session_warnings(
                     + "; ".join(untried)
                     + ": their values are the initial random ones, so the policy there is a "
                     "guess",
-                    ("epsilon", "epsilon_decay", "epsilon_decay_on", "scenarios"),
+                    (*explore, "scenarios"),
                 )
             )
-    if evaluation is not None and evaluation.scenarios and not evaluation.rewarded:
-        out.append(
-            LearnWarning(
-                "evaluation-unrewarded",
-                f"the greedy policy was rewarded in none of {evaluation.scenarios} evaluation "
-                "scenarios: it has not learned the task, whatever its convergence",
-                ("reward", "scenarios", "preset", "decide", "truncation"),
+    for w in task:
+        if w.code == "evaluation-unrewarded":
+            out.append(
+                LearnWarning(
+                    w.code, w.message, ("reward", "scenarios", "preset", "decide", "truncation")
+                )
             )
-        )
     return out

@@ -12,9 +12,21 @@ same methods:
 - ``begin(k, learning)``: scenario ``k`` starts (``k`` None: greedy, no exploration);
   ``finish(terminal)``: it ended (``terminal[agent]``: the task ended for that agent, else the
   tick limit cut it short);
-- ``tables_of(agent)``, ``state()``, ``restore(state)``, ``frozen()``: what is learned, as a
-  checkpoint, and a greedy copy that does not learn (for the evaluation);
-- ``policy(agent)``: what it exports (:class:`~ethogram.missions.coordinators.Policy`).
+- ``learned(agent)``: what it has learned for that agent, a
+  :class:`~ethogram.missions.coordinators.Learned` (state labels, schedules by name, a value
+  per state and action or None, updates, any other data): every output of the session (the
+  summary, ``--json``, metrics.csv, q.json, the recording) reads it, nothing else;
+- ``warnings(agent, seat)``: its signs that nothing was learned, in terms of its own options
+  (``seat`` holds the agent's ``rows``, ``tries``, ``states`` and ``evaluation``; a kind
+  without the method gets the warnings every kind gets,
+  :func:`~ethogram.learner.diagnostics.task_warnings`);
+- ``state()``, ``restore(state)``, ``frozen()``: a checkpoint, and a greedy copy that does not
+  learn (for the evaluation);
+- ``policy(agent)``: what it exports (:class:`~ethogram.missions.coordinators.Policy`, or
+  None: its choice cannot be written as transitions, and no ``policy.yaml`` is written).
+
+:class:`QLearning` keeps a table per agent (``tables_of(agent)``, a
+:class:`~ethogram.learner.qlearning.QLearner`), which only it and the environments read.
 
 Randomness: the learn block's own learner (today's files) draws its table from ``(seed,
 "q-init")`` and explores scenario ``k`` with ``(seed, "explore", k)``, as it always did; a named
@@ -30,9 +42,15 @@ import random
 from typing import Any
 
 from ethogram.learner.build import coordinator_for, learner_for, n_states
-from ethogram.learner.coordinator import QCoordinator, TeamPurse
+from ethogram.learner.coordinator import QCoordinator, TeamPurse, state_labels
+from ethogram.learner.diagnostics import (
+    EPSILON_OPTIONS,
+    Q_SCHEDULES,
+    LearnWarning,
+    session_warnings,
+)
 from ethogram.learner.qlearning import QLearner
-from ethogram.missions.coordinators import Policy
+from ethogram.missions.coordinators import Learned, Policy
 from ethogram.missions.learners import LearnerSpec
 from ethogram.sim import rng
 
@@ -86,6 +104,44 @@ class QLearning:
 
     def tables_of(self, agent: str) -> QLearner:
         return self.tables[agent]
+
+    #: The options that make it explore more, and its decaying schedules, as its warnings name
+    #: them (a kind built on this one that explores otherwise names its own).
+    explore_options: tuple[str, ...] = EPSILON_OPTIONS
+    decaying: tuple[tuple[str, str, str, tuple[str, ...]], ...] = Q_SCHEDULES
+
+    def states_of(self) -> tuple[str, ...]:
+        """The labels of its Q states: the trigger bits (with the running action)."""
+        return tuple(state_labels(len(self.triggers), self.actions, self.with_action))
+
+    def schedules(self, agent: str) -> dict[str, float]:
+        """The numbers it tracks per scenario: the learning and exploration rates."""
+        L = self.tables[agent]
+        return {"alpha": L.alpha, "epsilon": L.epsilon}
+
+    def learned(self, agent: str) -> Learned:
+        """What ``agent``'s table holds: its values, schedules and updates."""
+        L = self.tables[agent]
+        return Learned(
+            self.states_of(),
+            self.schedules(agent),
+            tuple(tuple(r) for r in L.q.rows),
+            L.updates,
+        )
+
+    def warnings(self, agent: str, seat: Any) -> list[LearnWarning]:
+        """The session's signs that ``agent``'s table learned nothing, naming its options."""
+        return session_warnings(
+            seat.rows,
+            self.block,
+            seat.states,
+            self.actions,
+            seat.tries,
+            self.tables[agent].updates,
+            seat.evaluation,
+            explore=self.explore_options,
+            schedules=self.decaying,
+        )
 
     def state(self) -> list[dict[str, object]]:
         """The tables and schedules, JSON-ready, in :meth:`distinct` order."""

@@ -32,15 +32,16 @@ import csv
 import errno
 import io
 import json
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ethogram.learner.build import learner_for, n_states, term_decides
-from ethogram.learner.coordinator import QCoordinator, state_labels
-from ethogram.learner.diagnostics import LearnWarning, session_warnings
+from ethogram.learner.build import learner_for, term_decides
+from ethogram.learner.coordinator import QCoordinator
+from ethogram.learner.diagnostics import LearnWarning, task_warnings
 from ethogram.learner.evaluation import Evaluation, evaluate_learners, evaluation_seeds
 from ethogram.learner.export import (
     LearnedExport,
@@ -85,7 +86,9 @@ class CheckpointError(MissionError):
 
 @dataclass
 class ScenarioRow:
-    """The metrics of one scenario (a row of metrics.csv)."""
+    """The metrics of one scenario (a row of metrics.csv): what the coordinator's ``stats``
+    say, and what its learner's :class:`~ethogram.missions.coordinators.Learned` holds after
+    it (its ``schedules`` by name, its values flattened state by state, empty without)."""
 
     scenario: int
     reward: float
@@ -93,10 +96,19 @@ class ScenarioRow:
     ticks: int
     decisions: int
     policy_changes: int
-    alpha: float
-    epsilon: float
+    schedules: dict[str, float]
     outcome: str
     q: list[float]
+
+    @property
+    def alpha(self) -> float:
+        """The Q-learner's learning rate after the scenario (NaN for a kind without one)."""
+        return self.schedules.get("alpha", math.nan)
+
+    @property
+    def epsilon(self) -> float:
+        """The Q-learner's exploration rate after the scenario (NaN for a kind without one)."""
+        return self.schedules.get("epsilon", math.nan)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -106,14 +118,16 @@ class ScenarioRow:
             "ticks": self.ticks,
             "decisions": self.decisions,
             "policy_changes": self.policy_changes,
-            "alpha": self.alpha,
-            "epsilon": self.epsilon,
+            "schedules": self.schedules,
             "outcome": self.outcome,
             "q": self.q,
         }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ScenarioRow:
+        d = dict(d)
+        if "schedules" not in d:  # a checkpoint written before schedules had names
+            d["schedules"] = {"alpha": d.pop("alpha"), "epsilon": d.pop("epsilon")}
         return cls(**d)
 
 
@@ -148,6 +162,11 @@ class LearnResult:
     seats: list[LearnResult] = field(default_factory=list)
     #: Per learner learned, whether its agents share one table.
     shared: dict[str, bool] = field(default_factory=dict)
+    #: What else the learner has learned, JSON-ready (its ``Learned.data``; empty for a
+    #: Q-learner, whose table is ``q``).
+    learned: dict[str, Any] = field(default_factory=dict)
+    #: Whether every learned choice can be written back as transitions (``policy.yaml``).
+    exportable: bool = True
 
     @property
     def unvisited(self) -> list[str]:
@@ -159,9 +178,15 @@ class LearnResult:
         return sum(r.rewarded for r in self.rows if first <= r.scenario <= last)
 
     def policy_map(self) -> dict[str, str]:
+        """The greedy choice by state (empty for a learner that exports none)."""
+        if not self.policy:
+            return {}
         return {s: self.actions[a] for s, a in zip(self.states, self.policy, strict=True)}
 
     def q_map(self) -> dict[str, dict[str, float]]:
+        """The value of each action by state (empty for a learner without values)."""
+        if not self.q:
+            return {}
         return {
             s: dict(zip(self.actions, row, strict=True))
             for s, row in zip(self.states, self.q, strict=True)
@@ -175,8 +200,9 @@ class LearnResult:
             "scenarios": self.scenarios,
             "triggers": self.triggers,
             "actions": self.actions,
-            "policy": self.policy_map(),
-            "q": self.q_map(),
+            "policy": self.policy_map() if self.policy else None,
+            "q": self.q_map() if self.q else None,
+            "learned": self.learned,
             "converged_at": self.converged_at,
             "rewarded": self.rewarded,
             "matches": self.matches,
@@ -208,16 +234,15 @@ class LearnResult:
         rewarded = sum(any(r.rows[i].rewarded for r in seats) for i in range(n))
         changes = [
             ScenarioRow(
-                i + 1,
-                0.0,
-                False,
-                0,
-                0,
-                sum(r.rows[i].policy_changes for r in seats),
-                0.0,
-                0.0,
-                "",
-                [],
+                scenario=i + 1,
+                reward=0.0,
+                rewarded=False,
+                ticks=0,
+                decisions=0,
+                policy_changes=sum(r.rows[i].policy_changes for r in seats),
+                schedules={},
+                outcome="",
+                q=[],
             )
             for i in range(n)
         ]
@@ -237,7 +262,7 @@ class LearnResult:
             d["visits"] = dict(zip(first.states, visits, strict=True))
             d["unvisited"] = [s for s, v in zip(first.states, visits, strict=True) if v == 0]
         else:
-            for k in ("policy", "q", "visits", "unvisited", "matches", "updates"):
+            for k in ("policy", "q", "learned", "visits", "unvisited", "matches", "updates"):
                 d[k] = None
         d["shared"] = bool(self.shared.get(name, False))
         d["agents"] = []
@@ -264,6 +289,12 @@ class LearnResult:
             "out": str(self.out) if self.out is not None else None,
             "wall_time": round(self.wall_time, 3),
         }
+
+
+def _cell(schedules: dict[str, float], name: str) -> str:
+    """A schedule's metrics.csv cell (blank for a seat whose learner has no such number)."""
+    v = schedules.get(name)
+    return "" if v is None else repr(v)
 
 
 def team_evaluation(evals: Sequence[Evaluation | None]) -> dict[str, Any] | None:
@@ -308,7 +339,9 @@ class Seat:
     def __init__(self, learner: Any, agent: str) -> None:
         self.learner = learner
         self.agent = agent
-        n = n_states(learner.block)
+        #: The labels of the states its decisions are made in (``Learned.states``).
+        self.states = list(learner.learned(agent).states)
+        n = len(self.states)
         self.rows: list[ScenarioRow] = []
         #: Decisions made in each state over the session.
         self.visits = [0] * n
@@ -322,12 +355,8 @@ class Seat:
 
     @property
     def table(self) -> QLearner:
-        return self.learner.tables_of(self.agent)
-
-    @property
-    def states(self) -> list[str]:
-        b = self.learner.block
-        return state_labels(len(b.triggers), b.actions, b.state == "bits_and_action")
+        """A Q-learner's table of this agent (the environments and today's files use it)."""
+        return self.learner.tables_of(self.agent)  # type: ignore[no-any-return]
 
     def record(self, k: int, result: Any) -> ScenarioRow:
         """Scenario ``k`` (0-based) is over: its row, and the decisions it made."""
@@ -336,21 +365,28 @@ class Seat:
             self.visits[d.state] += 1
             if self.tries is not None:
                 self.tries[d.state][d.action] += 1
-        L = self.table
+        got = self.learner.learned(self.agent)
         row = ScenarioRow(
-            k + 1,
-            st.reward,
-            st.rewarded,
-            result.ticks,
-            st.decisions,
-            st.policy_changes,
-            L.alpha,
-            L.epsilon,
-            result.outcome,
-            L.q.flat(),
+            scenario=k + 1,
+            reward=st.reward,
+            rewarded=st.rewarded,
+            ticks=result.ticks,
+            decisions=st.decisions,
+            policy_changes=st.policy_changes,
+            schedules=dict(got.schedules),
+            outcome=result.outcome,
+            q=[v for r in got.values for v in r] if got.values is not None else [],
         )
         self.rows.append(row)
         return row
+
+    def warnings(self) -> list[LearnWarning]:
+        """Its learner's warnings for it (see :mod:`ethogram.learner.learners`), or the ones
+        every kind gets."""
+        own = getattr(self.learner, "warnings", None)
+        if own is not None:
+            return list(own(self.agent, self))
+        return task_warnings(self.rows, self.evaluation)
 
 
 class Session:
@@ -573,12 +609,16 @@ class Session:
         return self.seats[0].evaluation  # type: ignore[return-value]
 
     def seat_result(self, seat: Seat, wall: float = 0.0) -> LearnResult:
-        """One seat's result: what a session of today's files returns."""
-        L = seat.table
-        block = seat.learner.block
-        states = seat.states
-        policy = L.q.policy()
-        pol_map = {s: block.actions[a] for s, a in zip(states, policy, strict=True)}
+        """One seat's result: what a session of today's files returns (read from its
+        learner's ``learned`` and ``policy``, whatever its kind)."""
+        learner = seat.learner
+        block = learner.block
+        got = learner.learned(seat.agent)
+        states = list(got.states)
+        actions = list(block.actions)
+        pol = learner.policy(seat.agent)
+        policy = list(pol.table) if pol is not None else []
+        pol_map = dict(zip(states, (actions[a] for a in policy), strict=False))
         visited = {s for s, n in zip(states, seat.visits, strict=True) if n}
         # A reference policy matches on the states the agent met: a row never queried keeps its
         # random initial values and says nothing about what was learned.
@@ -586,27 +626,19 @@ class Session:
         # (bits, running action) state picks the reference's action for those bits.
         matches = [
             name
-            for name, ref in block.policies.items()
-            if any(s.split("/")[0] in ref for s in visited)
+            for name, ref in (getattr(block, "policies", None) or {}).items()
+            if pol_map
+            and any(s.split("/")[0] in ref for s in visited)
             and all(pol_map[s] == ref[s.split("/")[0]] for s in visited if s.split("/")[0] in ref)
         ]
-        warnings = session_warnings(
-            seat.rows,
-            block,
-            states,
-            block.actions,
-            seat.tries,
-            L.updates,
-            seat.evaluation,
-        )
         return LearnResult(
             mission=self.mission.name,
             seed=self.seed,
             scenarios=len(seat.rows),
             states=states,
-            actions=list(block.actions),
+            actions=actions,
             triggers=list(block.triggers),
-            q=[list(r) for r in L.q.rows],
+            q=[list(r) for r in got.values] if got.values is not None else [],
             policy=policy,
             converged_at=convergence(seat.rows, self.scenarios),
             rewarded=sum(r.rewarded for r in seat.rows),
@@ -616,10 +648,12 @@ class Session:
             visits=list(seat.visits),
             wall_time=wall,
             evaluation=seat.evaluation,
-            warnings=warnings,
-            updates=L.updates,
-            learner=seat.learner.name,
+            warnings=seat.warnings(),
+            updates=got.updates,
+            learner=learner.name,
             agent=seat.agent,
+            learned=dict(got.data),
+            exportable=pol is not None,
         )
 
     def result(self, wall: float = 0.0) -> LearnResult:
@@ -628,6 +662,10 @@ class Session:
         seats = [self.seat_result(seat, wall) for seat in self.seats]
         res = seats[0]
         res.seats = seats
+        # policy.yaml holds every learned choice, or is not written
+        res.exportable = all(
+            L.policy(a) is not None for n, L in self.learners.items() for a in L.agents
+        )
         res.shared = {n: bool(getattr(self.learners[n], "shared", False)) for n in self.learning}
         return res
 
@@ -708,6 +746,7 @@ class Session:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         qcols = [f"Q[{s},{a}]" for s in self.states for a in self.seat.learner.actions]
+        names = self._schedule_names()
         w.writerow(
             [
                 "scenario",
@@ -716,8 +755,7 @@ class Session:
                 "ticks",
                 "decisions",
                 "policy_changes",
-                "alpha",
-                "epsilon",
+                *names,
                 "outcome",
                 *qcols,
             ]
@@ -731,13 +769,19 @@ class Session:
                     r.ticks,
                     r.decisions,
                     r.policy_changes,
-                    repr(r.alpha),
-                    repr(r.epsilon),
+                    *(_cell(r.schedules, n) for n in names),
                     r.outcome,
                     *map(repr, r.q),
                 ]
             )
         return buf.getvalue()
+
+    def _schedule_names(self) -> list[str]:
+        """The schedules' names over every seat, in the order they first appear."""
+        names: dict[str, None] = {}
+        for seat in self.seats:
+            names.update(dict.fromkeys(seat.learner.learned(seat.agent).schedules))
+        return list(names)
 
     def _seats_csv(self) -> str:
         """metrics.csv of several seats: a row per scenario and seat, ``learner`` and ``agent``
@@ -748,9 +792,14 @@ class Session:
         cols: dict[str, list[str]] = {}
         for seat in self.seats:
             name = seat.learner.name
+            has_values = seat.learner.learned(seat.agent).values is not None
             cols.setdefault(
-                name, [f"Q[{name}:{s},{a}]" for s in seat.states for a in seat.learner.actions]
+                name,
+                [f"Q[{name}:{s},{a}]" for s in seat.states for a in seat.learner.actions]
+                if has_values
+                else [],
             )
+        names = self._schedule_names()
         head = [
             "scenario",
             "learner",
@@ -760,8 +809,7 @@ class Session:
             "ticks",
             "decisions",
             "policy_changes",
-            "alpha",
-            "epsilon",
+            *names,
             "outcome",
         ]
         w.writerow([*head, *(c for cs in cols.values() for c in cs)])
@@ -781,8 +829,7 @@ class Session:
                         r.ticks,
                         r.decisions,
                         r.policy_changes,
-                        repr(r.alpha),
-                        repr(r.epsilon),
+                        *(_cell(r.schedules, n) for n in names),
                         r.outcome,
                         *q,
                     ]
@@ -795,8 +842,9 @@ class Session:
             seats = {}
             for r in res.seats:
                 seats.setdefault(r.learner, {})[r.agent] = {
-                    "q": r.q_map(),
-                    "policy": r.policy_map(),
+                    "q": r.q_map() if r.q else None,
+                    "policy": r.policy_map() if r.policy else None,
+                    "learned": r.learned,
                     "converged_at": r.converged_at,
                 }
             learners = {
@@ -806,6 +854,7 @@ class Session:
                     "shared": d["shared"],
                     "q": d["q"],
                     "policy": d["policy"],
+                    "learned": d["learned"],
                     "converged_at": d["converged_at"],
                     "evaluation": d["evaluation"],
                     "warnings": d["warnings"],
@@ -814,7 +863,9 @@ class Session:
                 for name, d in res.as_dict()["learners"].items()
             }
             atomic_write(self.out / "q.json", json.dumps({"learners": learners}, indent=1))
-            atomic_write(self.out / "policy.yaml", self.policy_yaml(res))
+            if res.exportable:
+                atomic_write(self.out / "policy.yaml", self.policy_yaml(res))
+            self.written = len(self.rows)
             return
         q = {
             "triggers": res.triggers,
@@ -827,7 +878,8 @@ class Session:
             "warnings": [str(w) for w in res.warnings],
         }
         atomic_write(self.out / "q.json", json.dumps(q, indent=1))
-        atomic_write(self.out / "policy.yaml", self.policy_yaml(res))
+        if res.exportable:
+            atomic_write(self.out / "policy.yaml", self.policy_yaml(res))
         self.written = len(self.rows)
 
     def _ends(self, block: Any, actions: Sequence[str], always: str) -> dict[int, str]:

@@ -25,6 +25,11 @@ that hands its choice over with ``run: {learn: NAME}``):
   runs: each gets a lane) and ``active_triggers()`` (those it can evaluate now: a lane ends
   when its trigger leaves this set); each trigger's value on a tick is its ``value_at(stamp)``
   (:class:`ethogram.triggers.Trigger`);
+- what it has learned: :class:`Learned` (its learner's ``learned(agent)``), in one shape that
+  every output of a session reads (the summary, ``--json``, metrics.csv, q.json, the
+  recording): numbers it tracks per scenario, a value per state and action if it keeps such a
+  table, and anything else as JSON-ready data; and its warnings (``warnings``), in terms of its
+  own options;
 - what it exports: :class:`Policy`, its greedy choice as a function of the trigger bits, which
   :mod:`ethogram.learner.export` writes back into the drawn FSA (a coordinator that cannot say
   it that way exports ``None``, and its mission is not exported).
@@ -38,14 +43,21 @@ kind never imports the layer that implements it) makes the session-level learner
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from ethogram.sim.percept import Percept
 from ethogram.sim.registry import Registry
 
-__all__ = ["COORDINATORS", "Coordinator", "CoordinatorKind", "Policy", "coordinator_kind"]
+__all__ = [
+    "COORDINATORS",
+    "Coordinator",
+    "CoordinatorKind",
+    "Learned",
+    "Policy",
+    "coordinator_kind",
+]
 
 
 class Coordinator(Protocol):
@@ -74,6 +86,32 @@ class Policy:
     actions: tuple[str, ...]
     table: tuple[int, ...]
     with_action: bool = False
+
+
+@dataclass(frozen=True)
+class Learned:
+    """What a learner has learned for one agent, in the shape every output of a session reads.
+
+    A kind fills what it has; nothing here assumes a Q-table:
+
+    - ``states``: the labels of the states its decisions are made in (``Decision.state``
+      indexes them; by default the trigger bits, ``"01"``): visits, tries, the recording's log;
+    - ``schedules``: numbers it tracks per scenario, by name, in the order shown (a Q-learner:
+      ``alpha``, ``epsilon``; a softmax learner: its ``temperature``; a network: its loss):
+      metrics.csv columns, the progress line, the recording's schedule plots;
+    - ``values``: a value per state and action, row by row in ``states`` order (a Q-table), or
+      ``None``: the Table-1 layout, the ``Q[...]`` columns of metrics.csv, ``q`` in q.json and
+      ``--json``, the recording's Q plots (all of them absent without values);
+    - ``updates``: how often what it learned changed over the session (for the warnings);
+    - ``data``: anything else, JSON-ready (a behaviour tree's shape, a bandit's means, a
+      network's size): ``learned`` in ``--json`` and q.json, a line per key in the summary.
+    """
+
+    states: tuple[str, ...]
+    schedules: Mapping[str, float] = field(default_factory=dict)
+    values: tuple[tuple[float, ...], ...] | None = None
+    updates: int = 0
+    data: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

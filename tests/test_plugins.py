@@ -261,3 +261,89 @@ def test_an_installed_plugin_adds_a_coordinator(site: Path, tmp_path: Path) -> N
     r = ethogram(None, "validate", str(mission), cwd=tmp_path)
     assert r.returncode == 2
     assert "unknown" in r.stderr and "'Softmax'" in r.stderr and "QLearning" in r.stderr
+
+
+def _bandit_roles(tmp_path: Path) -> Path:
+    """The bundled roles mission with its learner a ``Bandit`` (the demo plugin's kind that
+    keeps no Q-table): one action per scenario, by UCB1 over mean returns."""
+    from ethogram.missions.loader import bundled_path
+
+    text = bundled_path("roles").read_text()
+    start, end = text.index("    role:\n"), text.index("      policies:")
+    end = text.index("\n", text.index("switch:", end)) + 1
+    learner = (
+        "    role:\n      use: Bandit\n      agents: [r1, r2]\n"
+        "      triggers: [MATE_CARRYING, HOLDING]\n      actions: [forager, docker]\n"
+        "      reward:\n"
+        "        - {action: forager, if: HOLDING and AT_HOME, value: 10, scope: team}\n"
+        "        - {action: forager, value: -0.02, decide: false}\n"
+        "        - {if: LATE, value: -10, end: true}\n"
+    )
+    p = tmp_path / "roles-bandit.yaml"
+    p.write_text(text[:start] + learner + text[end:])
+    return p
+
+
+@pytest.mark.slow
+def test_a_coordinator_without_a_q_table_shows_what_it_learned_everywhere(
+    site: Path, tmp_path: Path
+) -> None:
+    mission = _bandit_roles(tmp_path)
+    learn = ("learn", str(mission), "--evaluate", "2", "--scenarios", "6")
+    r = ethogram(site, *learn, "--out", "a", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr and "nan" not in r.stderr
+    assert "best_mean" in r.stderr  # the progress line shows its schedule, not alpha/epsilon
+    role = json.loads(r.stdout)["learners"]["role"]
+    for agent in role["agents"]:
+        assert agent["q"] is None
+        learned = agent["learned"]
+        assert set(learned) == {"choice", "mean_return", "runs"}
+        assert sum(learned["runs"].values()) == 6
+        assert set(agent["policy"].values()) == {learned["choice"]}
+        assert "epsilon" not in " ".join(agent["warnings"])
+    out = tmp_path / "a"
+    q = json.loads((out / "q.json").read_text())["learners"]["role"]
+    assert q["q"] is None
+    assert {a: d["learned"]["choice"] for a, d in q["agents"].items()} == {
+        a["agent"]: a["learned"]["choice"] for a in role["agents"]
+    }
+    head = (out / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert head[8:] == ["best_mean", "outcome"]  # its schedule; no alpha, epsilon or Q columns
+    assert (out / "policy.yaml").exists()
+    r = ethogram(None, "validate", str(out / "policy.yaml"), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr  # the exported mission runs without the plugin
+    # the recording holds its schedule per agent and no Q plots
+    rerun_chunk = pytest.importorskip("rerun.chunk")
+    paths = {
+        c.entity_path
+        for c in rerun_chunk.RrdReader(str(out / "learning.rrd")).stream().collect().stream()
+    }
+    assert {"/learn/schedule/role/r1/best_mean", "/learn/schedule/role/r2/best_mean"} <= paths
+    assert not [
+        p for p in paths if p.startswith("/learn/q/") or p == "/learn/schedule/role/r1/alpha"
+    ]
+    # the summary: what it learned, in its own words; no Q-table
+    r = ethogram(site, *learn, "--no-record", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "learned after 6 scenarios" in r.stdout and "Q-table" not in r.stdout
+    assert "mean_return" in r.stdout and "choice" in r.stdout
+    # resumed after 3 scenarios: the same as 6 at once
+    r = ethogram(
+        site,
+        "learn",
+        str(mission),
+        "--evaluate",
+        "2",
+        "--scenarios",
+        "3",
+        "--out",
+        "b",
+        "--no-record",
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0, r.stderr
+    r = ethogram(site, "learn", "--resume", "b", "--scenarios", "6", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    qb = json.loads((tmp_path / "b" / "q.json").read_text())["learners"]["role"]
+    assert qb["agents"] == q["agents"]

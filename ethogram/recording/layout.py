@@ -34,6 +34,13 @@ class Plan:
     legend: int = 12
     #: per FSA drawn, its layout's width and height (points)
     graph_sizes: tuple[tuple[float, float], ...] = ()
+    #: the learners' schedules by name (``Learned.schedules``: a Q-learner's alpha, epsilon)
+    schedules: tuple[str, ...] = ("alpha", "epsilon")
+
+
+def _valued(seat: Any) -> bool:
+    """Whether a seat's learner keeps a value per state and action (a Q-table)."""
+    return seat.learner.learned(seat.agent).values is not None
 
 
 def plan_for(runtime: Any, session: Any = None) -> Plan:
@@ -60,9 +67,17 @@ def plan_for(runtime: Any, session: Any = None) -> Plan:
         triggers,
         learning=True,
         states=tuple(
-            session.states
+            (session.states if _valued(session.seat) else [])
             if len(session.seats) == 1
-            else [f"{st.learner.name}/{st.agent}/{x}" for st in session.seats for x in st.states]
+            else [
+                f"{st.learner.name}/{st.agent}/{x}"
+                for st in session.seats
+                if _valued(st)
+                for x in st.states
+            ]
+        ),
+        schedules=tuple(
+            dict.fromkeys(n for st in session.seats for n in st.learner.learned(st.agent).schedules)
         ),
         actions=tuple(session.seat.learner.actions),
         scenarios=int(session.scenarios),
@@ -199,7 +214,7 @@ def _curve_views(rrb: Any, plan: Plan) -> Any:
     top = rrb.Horizontal(
         plot("/learn/reward", "reward per scenario"),
         plot("/learn/policy_changes", "policy changes per scenario", legend=False),
-        plot("/learn/schedule", "alpha and epsilon per scenario"),
+        plot("/learn/schedule", f"{' and '.join(plan.schedules) or 'schedules'} per scenario"),
     )
     # the Q plots are narrow: their legends need more room
     q = [plot(f"/learn/q/{st}", f"Q({st}, action) per scenario", room=1.9) for st in plan.states]

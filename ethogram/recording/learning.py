@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ethogram.recording.capture import RunRecorder
+from ethogram.recording.layout import _valued
 from ethogram.recording.style import _PALETTE, _u32
 from ethogram.streams import Index, Sink
 
@@ -51,6 +52,10 @@ class ScenarioSelection:
             or (self.last and scenario == total)
             or (self.every > 0 and scenario % self.every == 0)
         )
+
+
+#: The colours of a Q-learner's schedules in the learning curves.
+_SCHEDULE_COLOURS = {"alpha": 0x2CA02CFF, "epsilon": 0x9467BDFF}
 
 
 class LearningRecorder:
@@ -112,21 +117,15 @@ class LearningRecorder:
                 colors=_u32(line if pre else 0xD62728FF),
                 static=True,
             )
-            log(
-                f"learn/schedule/{pre}alpha",
-                "SeriesLines",
-                names=[f"{who}alpha"],
-                colors=_u32(0x2CA02CFF),
-                static=True,
-            )
-            log(
-                f"learn/schedule/{pre}epsilon",
-                "SeriesLines",
-                names=[f"{who}epsilon"],
-                colors=_u32(0x9467BDFF),
-                static=True,
-            )
-            for st in seat.states:
+            for j, name in enumerate(seat.learner.learned(seat.agent).schedules):
+                log(
+                    f"learn/schedule/{pre}{name}",
+                    "SeriesLines",
+                    names=[f"{who}{name}"],
+                    colors=_u32(_SCHEDULE_COLOURS.get(name, _PALETTE[(j + 3) % len(_PALETTE)])),
+                    static=True,
+                )
+            for st in seat.states if _valued(seat) else ():
                 for j, a in enumerate(seat.learner.actions):
                     log(
                         f"learn/q/{pre}{st}/{a}",
@@ -204,8 +203,10 @@ class LearningRecorder:
                 f"learn/policy_changes/{pre}changes" if pre else "learn/policy_changes",
                 (r.policy_changes for r in rows),
             )
-            col(f"learn/schedule/{pre}alpha", (r.alpha for r in rows))
-            col(f"learn/schedule/{pre}epsilon", (r.epsilon for r in rows))
+            for name in rows[0].schedules:
+                col(f"learn/schedule/{pre}{name}", (r.schedules[name] for r in rows))
+            if not rows[0].q:  # a learner without values: no Q plots, no Q-table
+                continue
             actions = list(seat.learner.actions)
             n_a = len(actions)
             for si, st in enumerate(seat.states):
@@ -221,7 +222,8 @@ class LearningRecorder:
                     seat=pre[:-1],
                 )
             )
-        self.sink.derive(_q_table_columns, tables)
+        if tables:
+            self.sink.derive(_q_table_columns, tables)
         self._rows = []
         self.sink.flush()
 

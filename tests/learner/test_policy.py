@@ -11,7 +11,7 @@ from ethogram.learner.session import convergence
 
 def rows(changes: list[int]) -> list[ScenarioRow]:
     return [
-        ScenarioRow(k + 1, 0.0, False, 10, 1, c, 1.0, 0.5, "timeout", [0.0])
+        ScenarioRow(k + 1, 0.0, False, 10, 1, c, {"alpha": 1.0, "epsilon": 0.5}, "timeout", [0.0])
         for k, c in enumerate(changes)
     ]
 

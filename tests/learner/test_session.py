@@ -340,3 +340,37 @@ def test_sigkill_then_resume_gives_the_uninterrupted_result(tmp_path: Path, kit)
     assert (killed / "q.json").read_text() == (whole / "q.json").read_text()
     assert (killed / "metrics.csv").read_text() == (whole / "metrics.csv").read_text()
     assert json.loads(r.stdout)["scenarios"] == 1500
+
+
+@pytest.mark.parametrize("mission", ["intercept", "roles"])
+def test_a_learner_whose_choice_cannot_be_transitions_exports_no_policy(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, mission: str
+) -> None:
+    # a kind whose policy() is None (its choice is no function of the trigger bits): the
+    # session runs, evaluates and writes every output but policy.yaml, and says so
+    import dataclasses
+
+    from ethogram.learner.learners import QLearning
+    from ethogram.missions.coordinators import COORDINATORS
+    from ethogram.report import learn_summary
+
+    class NoExport(QLearning):
+        def policy(self, agent: str) -> None:  # type: ignore[override]
+            return None
+
+    kind = COORDINATORS.get("QLearning")
+    monkeypatch.setitem(
+        COORDINATORS._entries, "QLearning", dataclasses.replace(kind, factory=NoExport)
+    )
+    res = ethogram.learn(mission, scenarios=3, evaluate=1, out=tmp_path / "o")
+    assert sorted(p.name for p in (tmp_path / "o").iterdir() if p.suffix != ".lock") == [
+        "metrics.csv",
+        "q.json",
+        "session.json",
+    ]
+    assert not res.exportable
+    seat = res.seats[0]
+    assert seat.seat_dict()["policy"] is None and seat.q  # its values are still shown
+    lines = learn_summary(seat).splitlines()
+    assert "policy: none as transitions (this kind of learner does not export one)" in lines
+    assert lines[-1].endswith("(q.json, metrics.csv, session.json)")

@@ -280,3 +280,50 @@ def test_errors_in_the_team_keys(override: str, messages: list[str]) -> None:
     text = str(e.value)
     assert "roles.yaml" in text or "--set" in text
     assert [str(d).split(": error: ", 1)[1] for d in e.value.diagnostics] == messages
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        (SHARE,),  # one table for both agents
+        (),  # a table each
+        (SHARE, "learn.learners.role.preset=paper"),  # alpha per update, epsilon per scenario
+    ],
+)
+def test_a_team_decays_its_schedules_once_per_scenario_not_once_per_agent(
+    overrides: tuple[str, ...],
+) -> None:
+    s = session(*overrides, scenarios=5)
+    role = s.learners["role"]
+    tables = role.distinct()
+    assert len(tables) == (1 if SHARE in overrides else 2)
+    start = [(t.alpha, t.epsilon) for t in tables]
+    updates = [t.updates for t in tables]
+    per_update = tables[0].alpha_per_update
+    for k in range(5):
+        s.run_scenario(k)
+    for t, (alpha0, eps0), u0 in zip(tables, start, updates, strict=True):
+        assert not t.epsilon_per_update
+        assert t.epsilon == pytest.approx(eps0 * t.epsilon_decay**5)  # 5 scenarios: 5 decays
+        n = t.updates - u0 if per_update else 5  # per update: every agent's update counts
+        assert t.alpha == pytest.approx(alpha0 * t.alpha_decay**n)
+    if per_update:
+        both = sum(role.coordinators[a].stats.updates for a in ("r1", "r2"))
+        assert both > 0  # (the last scenario's: both agents update the one table)
+    # the greedy evaluation decays nothing
+    before = [(t.alpha, t.epsilon, t.updates) for t in tables]
+    s.evaluate(2)
+    assert [(t.alpha, t.epsilon, t.updates) for t in tables] == before
+
+
+@pytest.mark.parametrize("overrides", [(SHARE,), ()])
+def test_each_agent_of_a_team_explores_from_its_own_stream_of_the_seed(
+    overrides: tuple[str, ...],
+) -> None:
+    s = session(*overrides, seed=3)
+    role = s.learners["role"]
+    role.begin(2)
+    for agent in ("r1", "r2"):
+        used = role.coordinators[agent].rng
+        assert used.getstate() == rng.stream(3, "explore", 2, "role", agent).getstate()
+    assert role.coordinators["r1"].rng is not role.coordinators["r2"].rng

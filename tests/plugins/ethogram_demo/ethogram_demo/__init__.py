@@ -1,5 +1,6 @@
 """A small ethogram plugin: the ``circle`` motor schema, the ``AfterTicks`` trigger, the
-``Circle`` assemblage and the ``Softmax`` coordinator kind (:mod:`ethogram_demo.softmax`).
+``Circle`` assemblage and two coordinator kinds, ``Softmax`` (:mod:`ethogram_demo.softmax`)
+and ``Bandit``, one without a Q-table (:mod:`ethogram_demo.bandit`).
 Importing the module registers them (ethogram does, through the ``ethogram.plugins`` entry
 point)."""
 
@@ -70,4 +71,5 @@ assemblage_kind(
     ],
 )
 
+from ethogram_demo import bandit as _bandit  # noqa: E402, F401  (registers Bandit)
 from ethogram_demo import softmax as _softmax  # noqa: E402, F401  (registers Softmax)

@@ -7,7 +7,8 @@ decision point in state ``s`` the action ``a`` is drawn with probability proport
 ``exp(Q(s, a) / temperature)``: near-equal values are tried about equally, clearly worse ones
 rarely, and as the temperature falls (times ``temperature_decay`` once per scenario) the choice
 becomes greedy. The greedy evaluation and the exported policy are the table's argmax, as for
-``QLearning``; ``epsilon`` is not used.
+``QLearning``; ``epsilon`` is not used, so the session's warnings and schedules name the
+temperature instead.
 
 The kind reuses ethogram's Q-learning pieces (the table, the update, the per-agent coordinators
 and their exploration streams from the seed); it replaces only the choice. Everything else a
@@ -75,6 +76,14 @@ class SoftmaxLearning(QLearning):
     (a table shared by a team stays one table)."""
 
     kind = "Softmax"
+    #: Its warnings name its own options: it explores by temperature, not epsilon.
+    explore_options = ("temperature", "temperature_decay")
+    decaying = tuple(s for s in QLearning.decaying if s[0] != "epsilon")
+
+    def schedules(self, agent: str) -> dict[str, float]:
+        """The learning rate and the temperature (its epsilon is never used)."""
+        L = self.tables[agent]
+        return {"alpha": L.alpha, "temperature": L.temperature}  # type: ignore[attr-defined]
 
     def __init__(self, spec: Any, seed: int, tables: dict[str, QLearner] | None = None) -> None:
         super().__init__(spec, seed, tables)
