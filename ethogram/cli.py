@@ -584,8 +584,15 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     try:
         rt = Runtime(m, args.seed)
-    except NeedsLearner as e:
-        raise UsageError(str(e)) from None
+    except NeedsLearner as e:  # at the first state that hands its choice to the learner
+        from ethogram.missions.errors import Diagnostic, MissionError
+        from ethogram.missions.learners import learned_states
+
+        f, s = next(k for k, n in learned_states(m.model).items() if n == e.learner)
+        path = ("fsa", f, "states", s, "run")
+        raise MissionError(
+            [Diagnostic(m.source.origin(path), path, str(e), code="learn")]
+        ) from None
     path = _record_path(args, lambda: _new_out(m.name, rt.seed) / "run.rrd")
     stream = None
     if path is None and not (args.view or args.serve):

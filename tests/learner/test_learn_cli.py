@@ -177,3 +177,17 @@ def test_bad_numbers_exit_2(kit, tmp_path: Path) -> None:
         r = run(kit, tmp_path, *args)
         assert r.returncode == 2, args
         assert "Traceback" not in r.stderr
+
+
+def test_running_a_mission_with_a_learned_state_is_an_error_at_that_state(
+    kit, tmp_path: Path
+) -> None:
+    mission = Path(__file__).with_name("learned_state.yaml")
+    (tmp_path / "m.yaml").write_text(mission.read_text())
+    r = kit.ethogram("run", "m.yaml", "--no-record", cwd=tmp_path)
+    assert r.returncode == 2
+    assert r.stderr.splitlines() == [
+        "m.yaml:29:21: error: fsa.hunt.states.ENGAGE.run: agent mine runs a state that hands "
+        "its choice to learner 'engage': a learner chooses only in a learning session (ethogram "
+        "learn), or after one in the exported policy.yaml (ethogram run OUT/policy.yaml)"
+    ]
