@@ -505,7 +505,7 @@ class QOptions(Strict):
         return v
 
     # Cross-key rules (action_timeout with on_change_or_timeout, q_init's order) are checked in
-    # missions/check.py, so their errors point at the key that is wrong.
+    # missions/check/learn.py, so their errors point at the key that is wrong.
 
 
 #: Agents one learner may drive.

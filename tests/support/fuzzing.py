@@ -366,16 +366,16 @@ class Mutant:
 def _legal_extremes(doc: Any, path: Path_) -> list[Any]:
     """The extremes the model allows at ``path`` (its bounds, just inside them, and between):
     valid values the physics and the geometry must still honour."""
-    from ethogram.missions import check
+    from ethogram.missions.check import paths
 
     try:
-        ann = check._walk(path, doc)[0]
+        ann = paths.walk(path, doc)[0]
     except Exception:
         return []
-    lim = check._limits(ann) if ann is not None else {}
+    lim = paths.limits(ann) if ann is not None else {}
     if not lim:
         return []
-    is_int = check._unwrap(ann) is int
+    is_int = paths.unwrap(ann) is int
     out: list[Any] = []
     lo = lim.get("ge", lim.get("gt"))
     hi = lim.get("le", lim.get("lt"))
