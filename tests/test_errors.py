@@ -51,7 +51,8 @@ def _modules() -> list[str]:
     for pkg in PACKAGES:
         names.append(pkg)
         path = importlib.import_module(pkg).__path__
-        names += [m.name for m in pkgutil.iter_modules(path, pkg + ".")]
+        # subpackages too (ethogram.recording, ethogram.missions.check)
+        names += [m.name for m in pkgutil.walk_packages(path, pkg + ".")]
     return sorted(n for n in set(names) if not n.endswith(".__main__"))
 
 
