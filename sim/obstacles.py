@@ -8,11 +8,12 @@ lookup per query, no scan of all obstacles and no pymunk call.
 
 from __future__ import annotations
 
+import functools
 import math
 import random
 import re
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 from ethogram.sim.errors import UserError
@@ -358,6 +359,34 @@ def coverage_of(discs: Sequence[Disc], region: tuple[float, float, float, float]
     return float(shapely.union_all(polys).intersection(box).area / box.area)
 
 
+@functools.lru_cache(maxsize=16)
+def _other_cells(
+    obstacles: tuple[Polygon | Segment, ...], grid: tuple[float, float, float, float, int, int]
+) -> tuple[tuple[Polygon | Segment, ...], ...]:
+    """Per cell of the grid ``(x0, y0, reach, cell, nx, ny)``, the ``obstacles`` (walls,
+    polygons: not discs) whose bounds come within ``reach`` of it, in their order. Cached: the
+    worlds of a session's scenarios and evaluation differ in their fields' discs, not in these."""
+    x0, y0, reach, cell, nx, ny = grid
+    other_cells: defaultdict[int, list[Polygon | Segment]] = defaultdict(list)
+    for ob in obstacles:
+        bx0, by0, bx1, by1 = ob.bounds()
+        j0 = max(0, int((by0 - reach - y0) // cell))
+        j1 = min(ny - 1, int((by1 + reach - y0) // cell))
+        i0 = max(0, int((bx0 - reach - x0) // cell))
+        i1 = min(nx - 1, int((bx1 + reach - x0) // cell))
+        for i in range(i0, i1 + 1):  # _cell_distance, with the bounds computed once
+            cx0 = x0 + i * cell
+            dx = max(cx0 - bx1, 0.0, bx0 - (cx0 + cell))
+            for j in range(j0, j1 + 1):
+                cy0 = y0 + j * cell
+                if math.hypot(dx, max(cy0 - by1, 0.0, by0 - (cy0 + cell))) <= reach:
+                    other_cells[j * nx + i].append(ob)
+    out: list[tuple[Polygon | Segment, ...]] = [()] * (nx * ny)
+    for k, o in other_cells.items():
+        out[k] = tuple(o)
+    return tuple(out)
+
+
 @dataclass(slots=True)
 class ObstacleIndex:
     """A uniform grid over the world for "obstacles near P" queries.
@@ -399,44 +428,38 @@ class ObstacleIndex:
             ny = max(1, math.ceil((y1 - y0) / cell))
         # Only the cells something reaches get a list: most of a large world's are empty.
         disc_cells: defaultdict[int, list[tuple[float, float, float]]] = defaultdict(list)
-        other_cells: defaultdict[int, list[Polygon | Segment]] = defaultdict(list)
+        walls: list[Polygon | Segment] = []
         for ob in obstacles:
-            bx0, by0, bx1, by1 = ob.bounds()
+            if not isinstance(ob, Disc):
+                walls.append(ob)
+                continue
+            _, by0, _, by1 = ob.bounds()
             j0 = max(0, int((by0 - reach - y0) // cell))
             j1 = min(ny - 1, int((by1 + reach - y0) // cell))
-            if isinstance(ob, Disc):
-                # Row by row, the cells within reach form one run: those whose span meets
-                # [x - hx, x + hx], hx the half-chord of the disc grown by reach at the row's
-                # nearest height (a little wider, so rounding never drops a cell).
-                item = (ob.x, ob.y, ob.r)
-                grown = ob.r + reach
-                for j in range(j0, j1 + 1):
-                    cy0 = y0 + j * cell
-                    dy = max(cy0 - ob.y, 0.0, ob.y - (cy0 + cell))
-                    if dy > grown:
-                        continue
-                    hx = math.sqrt(grown * grown - dy * dy) * (1 + 1e-9) + 1e-9
-                    i0 = max(0, int((ob.x - hx - x0) // cell))
-                    i1 = min(nx - 1, int((ob.x + hx - x0) // cell))
-                    row = j * nx
-                    for i in range(i0, i1 + 1):
-                        disc_cells[row + i].append(item)
-                continue
-            i0 = max(0, int((bx0 - reach - x0) // cell))
-            i1 = min(nx - 1, int((bx1 + reach - x0) // cell))
-            for i in range(i0, i1 + 1):  # _cell_distance, with the bounds computed once
-                cx0 = x0 + i * cell
-                dx = max(cx0 - bx1, 0.0, bx0 - (cx0 + cell))
-                for j in range(j0, j1 + 1):
-                    cy0 = y0 + j * cell
-                    if math.hypot(dx, max(cy0 - by1, 0.0, by0 - (cy0 + cell))) <= reach:
-                        other_cells[j * nx + i].append(ob)
+            # Row by row, the cells within reach form one run: those whose span meets
+            # [x - hx, x + hx], hx the half-chord of the disc grown by reach at the row's
+            # nearest height (a little wider, so rounding never drops a cell).
+            item = (ob.x, ob.y, ob.r)
+            grown = ob.r + reach
+            for j in range(j0, j1 + 1):
+                cy0 = y0 + j * cell
+                dy = max(cy0 - ob.y, 0.0, ob.y - (cy0 + cell))
+                if dy > grown:
+                    continue
+                hx = math.sqrt(grown * grown - dy * dy) * (1 + 1e-9) + 1e-9
+                i0 = max(0, int((ob.x - hx - x0) // cell))
+                i1 = min(nx - 1, int((ob.x + hx - x0) // cell))
+                row = j * nx
+                for i in range(i0, i1 + 1):
+                    disc_cells[row + i].append(item)
         discs: list[tuple[tuple[float, float, float], ...]] = [()] * (nx * ny)
         for k, c in disc_cells.items():
             discs[k] = tuple(c)
-        others: list[tuple[Polygon | Segment, ...]] = [()] * (nx * ny)
-        for k, o in other_cells.items():
-            others[k] = tuple(o)
+        grid = (x0, y0, reach, cell, nx, ny)
+        try:
+            others = list(_other_cells(tuple(walls), grid))
+        except TypeError:  # an obstacle that cannot be hashed (a plugin's): not cached
+            others = list(_other_cells.__wrapped__(tuple(walls), grid))
         return cls(bounds=bounds, reach=reach, cell=cell, nx=nx, ny=ny, discs=discs, others=others)
 
     def cell_of(self, x: float, y: float) -> int:
@@ -447,6 +470,41 @@ class ObstacleIndex:
         i = 0 if i < 0 else (nx - 1 if i >= nx else i)
         j = 0 if j < 0 else (ny - 1 if j >= ny else j)
         return j * nx + i
+
+    def querier(self) -> Callable[[float, float], list[tuple[float, float, float]]]:
+        """:meth:`near` as a function of its own, over the index's fields bound once (the tick
+        path's: it asks for every agent every tick). Same answers, in the same order."""
+        bx, by = self.bounds[0], self.bounds[1]
+        w, nx, ny, reach = self.cell, self.nx, self.ny, self.reach
+        lastx, lasty = nx - 1, ny - 1
+        discs, others = self.discs, self.others
+        hypot = math.hypot
+
+        def near(px: float, py: float) -> list[tuple[float, float, float]]:
+            i = int((px - bx) // w)
+            j = int((py - by) // w)
+            c = (lasty if j >= ny else (0 if j < 0 else j)) * nx + (
+                lastx if i >= nx else (0 if i < 0 else i)
+            )
+            out: list[tuple[float, float, float]] = []
+            for ox, oy, r in discs[c]:
+                dx, dy = px - ox, py - oy
+                d = hypot(dx, dy)
+                if d > r:
+                    if d - r <= reach:
+                        s = r / d
+                        out.append((ox + dx * s, oy + dy * s, d - r))
+                else:
+                    out.append((px, py, 0.0))
+            walls = others[c]
+            if walls:
+                for ob in walls:
+                    q = ob.nearest(px, py)
+                    if q[2] <= reach:
+                        out.append(q)
+            return out
+
+        return near
 
     def near(self, px: float, py: float) -> list[tuple[float, float, float]]:
         """The obstacles within ``reach`` of P: ``(qx, qy, d)`` each, ``q`` the boundary point

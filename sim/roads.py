@@ -90,10 +90,17 @@ class Road:
         """:meth:`locate`'s answer as a plain tuple ``(qx, qy, distance, tx, ty, along,
         at_end)``, for the tick path."""
         segments = self._segments
+        hypot = math.hypot
+        if len(segments) == 1:  # a straight road: the loop below, without the loop
+            ax, ay, bx, by, tx, ty, seg, along = segments[0]
+            qx, qy, s = nearest_on_segment(px, py, ax, ay, bx, by)
+            d = hypot(px - qx, py - qy)
+            if d < math.inf - EPS:
+                return (qx, qy, d, tx, ty, along + s * seg, s >= 1.0)
+            return (ax, ay, math.inf, tx, ty, along + 0.0 * seg, False)
         best_d = math.inf
         best_q = (segments[0][0], segments[0][1])
         best_i, best_s = 0, 0.0
-        hypot = math.hypot
         for i, (ax, ay, bx, by, _, _, _, _) in enumerate(segments):
             qx, qy, s = nearest_on_segment(px, py, ax, ay, bx, by)
             d = hypot(px - qx, py - qy)

@@ -238,6 +238,24 @@ class AgentSensor:
         srange, dropout, me = self.range, self.dropout, self.index
         hypot = math.hypot
         candidates = grid.near(me, ox, oy, srange)
+        if candidates is grid.everyone and dropout <= 0.0 and self.noise <= 0.0:
+            # Every agent, in file order, read as it is: report each one in range at once.
+            records = self.records
+            for ti in candidates:
+                if ti != me:
+                    tx, ty = xs[ti], ys[ti]
+                    d = hypot(tx - ox, ty - oy)
+                    if d <= srange:  # a dead agent's NaN never is
+                        s = records.get(ti)
+                        if s is None:
+                            s = self._record(ti)
+                        s.x, s.y = tx, ty
+                        s.distance = d
+                        s.track.append((t, tx, ty))
+                        s.tick = tick
+                        s.detected = True
+                        sensed[s.name] = s
+            return
         hits: list[int] | None = None
         for ti in candidates:
             # A dead agent's NaN position is never within range.

@@ -18,7 +18,7 @@ checks this against a freshly built world).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -57,8 +57,36 @@ class SimulationDiverged(InternalError, ArithmeticError):
 AGENT = 0b01
 OBSTACLE = 0b10
 
-#: ``body.velocity = v`` without pymunk's ``__setattr__`` hook (a Python frame per call).
-_set_velocity = pymunk.Body.velocity.fset
+
+def _body_calls() -> tuple[Callable[[Any], Any], Callable[[Any], Any], Callable[[Any, Any], None]]:
+    """How the tick reads a body's position and velocity and sets a velocity, given its handle
+    (:func:`_handle`): chipmunk's own functions, as pymunk's properties call them, without the
+    ``Vec2d`` a property builds per read (two thirds of a read's cost) and the frame around the
+    call; pymunk's properties where its C layer is not where pymunk 7 keeps it."""
+    try:
+        from pymunk._chipmunk_cffi import lib
+
+        probe = pymunk.Body(1.0, 1.0)
+        probe.position = (1.5, -2.5)
+        lib.cpBodySetVelocity(probe._body, (0.25, 4.0))
+        p, v = lib.cpBodyGetPosition(probe._body), lib.cpBodyGetVelocity(probe._body)
+        if (p.x, p.y, v.x, v.y) == (1.5, -2.5, 0.25, 4.0) and probe.velocity == (0.25, 4.0):
+            return lib.cpBodyGetPosition, lib.cpBodyGetVelocity, lib.cpBodySetVelocity
+    except Exception:  # another pymunk's internals: its public properties
+        pass
+    return pymunk.Body.position.fget, pymunk.Body.velocity.fget, pymunk.Body.velocity.fset
+
+
+_get_position, _get_velocity, _set_velocity = _body_calls()
+#: Whether the calls above take chipmunk's body pointer (else the pymunk Body itself).
+_RAW = _get_position is not pymunk.Body.position.fget
+
+
+def _handle(body: pymunk.Body) -> Any:
+    """What :data:`_get_position`, :data:`_get_velocity` and :data:`_set_velocity` take."""
+    return body._body if _RAW else body
+
+
 _POSITION = pymunk.batch.BodyFields.POSITION
 _VELOCITY = pymunk.batch.BodyFields.VELOCITY
 _BODY_ID = pymunk.batch.BodyFields.BODY_ID
@@ -174,9 +202,11 @@ class AgentState:
         "active",
         "alive",
         "body",
+        "body_handle",
         "cmd_x",
         "cmd_y",
         "ctrl",
+        "ctrl_handle",
         "drive",
         "heading",
         "index",
@@ -204,6 +234,9 @@ class AgentState:
         self.ctrl: pymunk.Body | None = None
         self.shape: pymunk.Circle | None = None
         self.joint: pymunk.PivotJoint | None = None
+        #: The bodies as the tick's reads and writes take them (``_handle``; None without).
+        self.body_handle: Any = None
+        self.ctrl_handle: Any = None
         #: Its range sensor over the other agents (None: it senses nothing).
         self.sensor: AgentSensor | None = None
         #: A differential base's controller (None: holonomic).
@@ -280,10 +313,10 @@ class World:
         self.places = dict(spec.places)
         self.space = self._build_space()
         self.agents: list[AgentState] = []
-        # The Percept asks the world for obstacles; the grid index's own method when this
-        # world answers from it (one call less per agent and tick).
+        # The Percept asks the world for obstacles; the grid index's own function when this
+        # world answers from it (one call less per agent and tick, its fields bound once).
         near = (
-            self.obstacle_index.near
+            self.obstacle_index.querier()
             if type(self).obstacles_near is World.obstacles_near
             else self.obstacles_near
         )
@@ -422,11 +455,12 @@ class World:
         joint.max_force = spec.traction
         space.add(ctrl, body, shape, joint)
         ag.ctrl, ag.body, ag.shape, ag.joint = ctrl, body, shape, joint
+        ag.body_handle, ag.ctrl_handle = _handle(body), _handle(ctrl)
 
     def _despawn(self, ag: AgentState) -> None:
         """Take ``ag``'s bodies out of the world (it was destroyed)."""
         self.space.remove(ag.ctrl, ag.body, ag.shape, ag.joint)
-        ag.body = ag.ctrl = ag.shape = ag.joint = None
+        ag.body = ag.ctrl = ag.shape = ag.joint = ag.body_handle = ag.ctrl_handle = None
 
     # -- the tick ---------------------------------------------------------------------------
     @property
@@ -448,9 +482,10 @@ class World:
         inf = math.inf
         buf = self._batch
         if buf is None:
+            position = _get_position
             for ag in agents:
                 if ag.alive:
-                    pos = ag.body.position
+                    pos = position(ag.body_handle)
                     x, y = pos.x, pos.y
                     d = hypot(x - ag.x, y - ag.y)
                     if not d < inf:  # a NaN or an infinite position: stop before anything uses it
@@ -534,10 +569,10 @@ class World:
 
     def velocity(self, i: int) -> tuple[float, float]:
         """Agent ``i``'s velocity, m/s, measured from its body (``(0, 0)`` once destroyed)."""
-        body = self.agents[i].body
+        body = self.agents[i].body_handle
         if body is None:
             return (0.0, 0.0)
-        v = body.velocity
+        v = _get_velocity(body)
         return (v.x, v.y)
 
     def obstacles_near(self, x: float, y: float) -> list[tuple[float, float, float]]:
@@ -572,7 +607,7 @@ class World:
         """Set ``ag``'s velocity command, m/s, world frame (the control body's velocity; past
         SCAN_ALL agents :meth:`_advance` writes every agent's ``cmd_x, cmd_y`` at once)."""
         if self._velocities is None:
-            _set_velocity(ag.ctrl, (vx, vy))
+            _set_velocity(ag.ctrl_handle, (vx, vy))
 
     def apply_effects(self) -> None:
         """Apply the effects every agent requested this tick, in agent order."""
