@@ -530,10 +530,24 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_USAGE if bad else EXIT_OK
 
 
-def _record_path(args: argparse.Namespace, default: Callable[[], Path]) -> Path | None:
-    if args.no_record:
+def _recording(args: argparse.Namespace, default: Any = None) -> Any:
+    """The recording flags as an :class:`ethogram.api.Recording`, or ``None`` for none:
+    ``--record PATH``, else ``default`` (a path or a function of the mission and the seed;
+    ``None``: the API's default), ``--no-record`` no file; ``--view`` and ``--serve`` live."""
+    if args.no_record and not (args.view or args.serve):
         return None
-    return Path(args.record) if args.record else default()
+    from ethogram.api import Recording
+
+    return Recording(
+        path=Path(args.record) if args.record else default,
+        file=not args.no_record,
+        view=args.view,
+        serve=args.serve,
+        port=args.port,
+        bind=args.bind,
+        scenarios=getattr(args, "record_scenarios", None),
+        on_ready=_announce_sink if args.serve else None,
+    )
 
 
 def _announce(web_url: str | None, grpc_url: str | None, running: str = "") -> None:
@@ -551,7 +565,10 @@ def _announce_sink(sink: Any) -> None:
         _announce(sink.web_url, sink.url, "; it shows the run as it goes")
 
 
-def _serve_until_interrupted(sink: Any) -> None:
+def _serve_until_interrupted(rec: Any) -> None:
+    """Keep serving a recording made with --serve until Ctrl-C."""
+    if rec is None or rec.stream is None:
+        return
     import time
 
     try:  # a Ctrl-C as soon as this is printed stops the serving as one later does
@@ -563,7 +580,7 @@ def _serve_until_interrupted(sink: Any) -> None:
     except KeyboardInterrupt:
         pass
     finally:
-        sink.close()
+        rec.stream.close()
 
 
 def _prestart_writer(args: argparse.Namespace) -> None:
@@ -574,52 +591,28 @@ def _prestart_writer(args: argparse.Namespace) -> None:
         prestart()
 
 
+def _written(rec: Any) -> str | None:
+    return str(rec.written) if rec is not None and rec.written is not None else None
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from ethogram.missions.runtime import Runtime
+    from ethogram.api import run
     from ethogram.report import run_summary
 
     m = _load(args.mission, args.overrides, args.stubs)
     _print_warnings(m)
-    from ethogram.missions.runtime import NeedsLearner
-
-    try:
-        rt = Runtime(m, args.seed)
-    except NeedsLearner as e:  # at the first state that hands its choice to the learner
-        from ethogram.missions.errors import Diagnostic, MissionError
-        from ethogram.missions.learners import learned_states
-
-        f, s = next(k for k, n in learned_states(m.model).items() if n == e.learner)
-        path = ("fsa", f, "states", s, "run")
-        raise MissionError(
-            [Diagnostic(m.source.origin(path), path, str(e), code="learn")]
-        ) from None
-    path = _record_path(args, lambda: _new_out(m.name, rt.seed) / "run.rrd")
-    stream = None
-    if path is None and not (args.view or args.serve):
-        result = rt.run(ticks=args.ticks)
-    else:
-        from ethogram.recording import record_run
-
-        result, stream = record_run(
-            rt,
-            path,
-            ticks=args.ticks,
-            view=args.view,
-            serve=args.serve,
-            port=args.port,
-            bind=args.bind,
-            on_ready=_announce_sink if args.serve else None,
-        )
+    rec = _recording(args, lambda m, seed: _new_out(m.name, seed) / "run.rrd")
+    result = run(m, seed=args.seed, ticks=args.ticks, record=rec)
+    path = _written(rec)
     if args.json:
         d = result.as_dict()
-        d["recording"] = str(path) if path is not None else None
+        d["recording"] = path
         print(json.dumps(d))
     else:
         print(run_summary(result, m.model.world.dt))
         if path is not None:
             print(f"\nrecording: {path}  (open it: ethogram view {path})")
-    if args.serve and stream is not None:
-        _serve_until_interrupted(stream)
+    _serve_until_interrupted(rec)
     return EXIT_OK
 
 
@@ -649,16 +642,54 @@ def _new_folder(base: Path) -> Path:
         out = base.with_name(f"{base.name}-{i}")
 
 
-class _Progress:
-    """Progress of a learning session on stderr: a bar on a terminal, else a line per tenth."""
+#: The flags that give the API's settings, for the API's messages about them.
+_FLAGS = {
+    "mission": "FILE_OR_NAME",
+    "grid": "--grid",
+    "overrides": "--set",
+    "stubs": "--stub",
+    "seed": "--seed",
+    "trials": "--trials",
+    "scenarios": "--scenarios",
+    "ticks": "--ticks",
+    "out": "--out",
+    "resume": "--resume",
+    "learners": "--learner",
+}
 
-    def __init__(self, total: int, done: int = 0) -> None:
-        self.total = total
+
+def _flag(name: str, value: Any = None) -> str:
+    """A setting as the command line spells it: ``--seed``, ``--out DIR``, ``--resume``."""
+    flag = _FLAGS.get(name, f"--{name}")
+    return flag if value is None or value is True else f"{flag} {value}"
+
+
+def _as_flags(call: Callable[[], Any]) -> Any:
+    """``call()``, its refusals of settings worded with the command line's flags."""
+    from ethogram.api import FolderTaken, ResumeConflict
+
+    try:
+        return call()
+    except (ResumeConflict, FolderTaken) as e:
+        raise UsageError(e.describe(_flag)) from None
+
+
+class _Progress:
+    """Progress of a learning session on stderr: a bar on a terminal, else a line per tenth.
+    :meth:`start` (the session, before its first scenario) sets it up."""
+
+    def __init__(self) -> None:
         self.tty = sys.stderr.isatty()
-        self.every = max(1, total // 10)
         self.recent: list[bool] = []
         self.changes = 0
         self.bar: Any = None
+        self.session: Any = None
+        self.total = self.every = 1
+
+    def start(self, session: Any) -> None:
+        self.session = session
+        self.total = total = session.scenarios
+        self.every = max(1, total // 10)
         if self.tty:
             from rich.progress import (
                 BarColumn,
@@ -677,7 +708,7 @@ class _Progress:
                 transient=True,
                 console=_stderr_console(),
             )
-            self.task = self.bar.add_task("learn", total=total, completed=done, info="")
+            self.task = self.bar.add_task("learn", total=total, completed=session.ran, info="")
             self.bar.start()
 
     def __call__(self, row: Any, session: Any) -> None:
@@ -715,140 +746,73 @@ def _stderr_console() -> Any:
 
 
 def cmd_learn(args: argparse.Namespace) -> int:
-    from ethogram.learner.files import claim_folder, command_line
-    from ethogram.learner.session import Session
-
-    if args.resume is not None:
-        clash = [
-            f
-            for f, v in (
-                ("FILE_OR_NAME", args.mission),
-                ("--seed", args.seed),
-                ("--ticks", args.ticks),
-                ("--set", args.overrides),
-                ("--stub", args.stubs),
-                ("--out", args.out),
-                ("--learner", args.learners),
-            )
-            if v
-        ]
-        if clash:
-            raise UsageError(
-                f"--resume takes the mission and its options from the checkpoint; "
-                f"drop {', '.join(clash)}"
-            )
-        from ethogram.plugins import load_plugins
-
-        folder = Path(args.resume)
-        # claimed before the checkpoint is read: nobody else may write it meanwhile
-        claim = claim_folder(folder, command_line()) if folder.is_dir() else None
-        try:
-            session = Session.resume(
-                folder, args.scenarios, load_plugins=load_plugins, evaluate=args.evaluate
-            )
-        except BaseException:
-            if claim is not None:
-                claim.release()
-            raise
-    else:
-        m = _load(args.mission or "intercept", args.overrides, args.stubs)
-        _print_warnings(m)
-        if m.model.learn is None:
-            raise UsageError(
-                f"mission '{m.name}' has no learn: block, so there is nothing to "
-                "learn (see docs/learning.md)"
-            )
-        seed = int(m.model.seed if args.seed is None else args.seed)
-        out = Path(args.out) if args.out is not None else _new_out(m.name, seed)
-        claim = claim_folder(out, command_line())  # before any work: writable, and ours
-        if (out / "session.json").exists():
-            claim.release()
-            raise UsageError(
-                f"--out {out} already holds a session: resume it with "
-                f"--resume {out}, or choose another folder"
-            )
-        from ethogram.plugins import loaded_modules
-
-        session = Session(
-            m,
-            seed,
-            scenarios=args.scenarios,
-            ticks=args.ticks,
-            out=out,
-            plugins=loaded_modules(),
-            evaluate=args.evaluate,
-            learners=args.learners,
-        )
-    try:
-        return _learn(args, session)
-    finally:
-        if claim is not None:
-            claim.release()
-
-
-def _learning_recording(args: argparse.Namespace, session: Any) -> tuple[Path | None, str]:
-    """Where a session's recording goes and which scenarios it replays: the flags, else what
-    the resumed session recorded (kept in its checkpoint), else the defaults. Stores the choice
-    in the session, for its checkpoints."""
-    kept = session.recording or {}
-    stored = None
-    if args.no_record:
-        path = None
-    elif args.record:
-        path = Path(args.record)
-        stored = str(path.absolute())  # absolute, so a resume from elsewhere finds it
-    elif kept.get("record", True):
-        stored = kept.get("path")
-        path = Path(stored) if stored else session.out / "learning.rrd"
-    else:
-        path = None
-    scenarios = args.record_scenarios or kept.get("scenarios") or "first,last"
-    session.recording = {"record": path is not None, "path": stored, "scenarios": scenarios}
-    return path, scenarios
-
-
-def _learn(args: argparse.Namespace, session: Any) -> int:
+    from ethogram import api
     from ethogram.errors import RecordingError  # not from streams: numpy, for --no-record
     from ethogram.learner.files import FileError
     from ethogram.report import learn_summary, policy_table
 
-    progress = _Progress(session.scenarios, session.ran)
-    path, which = _learning_recording(args, session)
-    stream = None
-    try:
-        if path is None and not (args.view or args.serve):
-            res = session.run(progress)
-        else:
-            from ethogram.recording import ScenarioSelection, record_session
+    progress = _Progress()
+    rec = _recording(args)
+    options: dict[str, Any] = {
+        "scenarios": args.scenarios,
+        "progress": progress,
+        "record": rec if rec is not None else False,
+        "record_scenarios": args.record_scenarios,
+        "evaluate": args.evaluate,
+        "started": progress.start,
+    }
+    if args.resume is not None:  # the API refuses the settings the checkpoint fixes
+        given = {
+            "mission": args.mission,
+            "seed": args.seed,
+            "ticks": args.ticks,
+            "overrides": args.overrides,
+            "stubs": args.stubs,
+            "out": args.out,
+            "learners": args.learners,
+        }
 
-            res, stream = record_session(
-                session,
-                path,
-                ScenarioSelection.parse(which),
-                progress=progress,
-                view=args.view,
-                serve=args.serve,
-                port=args.port,
-                bind=args.bind,
-                on_ready=_announce_sink if args.serve else None,
+        def learn() -> Any:
+            return api.learn(**given, resume=args.resume, **options)
+
+    else:
+        m = _load(args.mission or "intercept", args.overrides, args.stubs)
+        _print_warnings(m)
+        out = Path(args.out) if args.out is not None else None
+
+        def learn() -> Any:
+            return api.learn(
+                m,
+                seed=args.seed,
+                ticks=args.ticks,
+                out=out or (lambda m, seed: _new_out(m.name, seed)),
+                learners=args.learners,
+                **options,
             )
+
+    try:
+        res = _as_flags(learn)
     except KeyboardInterrupt:
         progress.close()
-        print(f"ethogram: interrupted after scenario {len(session.rows)}", file=sys.stderr)
-        _save_and_tell(session)
+        if progress.session is None:
+            raise
+        print(f"ethogram: interrupted after scenario {len(progress.session.rows)}", file=sys.stderr)
+        _tell_what_was_kept(progress.session)
         return 130
     except (FileError, RecordingError) as e:
         progress.close()
+        if progress.session is None:  # before the session started: nothing ran
+            raise
         print(f"ethogram learn: error: {e}", file=sys.stderr)
-        _save_and_tell(session, failure=str(e))
+        _tell_what_was_kept(progress.session, failure=str(e))
         return EXIT_USAGE
     progress.close()
+    path = _written(rec)
     if args.json:
         d = res.as_dict()
-        d["recording"] = str(path) if path is not None else None
+        d["recording"] = path
         print(json.dumps(d))
-        if args.serve and stream is not None:
-            _serve_until_interrupted(stream)
+        _serve_until_interrupted(rec)
         return EXIT_OK
     from rich.console import Console
 
@@ -860,25 +824,21 @@ def _learn(args: argparse.Namespace, session: Any) -> int:
         print(learn_summary(seat))
     if path is not None:
         print(f"recording: {path}  (open it: ethogram view {path})")
-    if args.serve and stream is not None:
-        _serve_until_interrupted(stream)
+    _serve_until_interrupted(rec)
     return EXIT_OK
 
 
-def _save_and_tell(session: Any, failure: str | None = None) -> None:
-    """After an interruption or a ``failure``: checkpoint what ran (when there is something
-    new) and say how to go on, or what was kept if the checkpoint cannot be written either."""
-    from ethogram.learner.files import FileError
+def _tell_what_was_kept(session: Any, failure: str | None = None) -> None:
+    """After an interruption or a ``failure``: say what the API kept of the session (a
+    checkpoint) and how to go on, or why nothing could be kept."""
+    from ethogram.api import keep_what_ran
 
     out, stopped = session.out, failure is not None
     if out is None:
         return
-    if len(session.rows) > session.checkpointed or (session.done and not session.finished):
-        try:
-            session.save()
-        except FileError as e:
-            if str(e) != failure:
-                print(f"ethogram learn: error: {e}", file=sys.stderr)
+    unsaved = keep_what_ran(session)  # the API kept it already; this says if it could not
+    if unsaved is not None and str(unsaved) != failure:
+        print(f"ethogram learn: error: {unsaved}", file=sys.stderr)
     done = session.checkpointed
     if stopped and session.finished:
         print(f"ethogram learn: the session is complete; its results are in {out}", file=sys.stderr)
@@ -895,12 +855,18 @@ def _save_and_tell(session: Any, failure: str | None = None) -> None:
 
 
 class _ExperimentProgress:
-    """Progress of an experiment on stderr: a bar on a terminal, else a line per session."""
+    """Progress of an experiment on stderr: a bar on a terminal, else a line per session.
+    :meth:`start` (the experiment, before its first session) sets it up."""
 
-    def __init__(self, total: int, already: int) -> None:
-        self.total = total
+    def __init__(self) -> None:
         self.tty = sys.stderr.isatty()
         self.bar: Any = None
+        self.experiment: Any = None
+
+    def start(self, exp: Any) -> None:
+        self.experiment = exp
+        already = len(exp.load_rows())
+        total = len(exp.cells) * exp.trials - already
         if already:
             print(f"resuming: {already} sessions already done, {total} to run", file=sys.stderr)
         if self.tty and total:
@@ -959,11 +925,13 @@ class _ExperimentProgress:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from ethogram.experiments import PAPER, Experiment
-    from ethogram.learner.files import claim_folder, command_line
+    from ethogram import api
+    from ethogram.experiments import PAPER
+    from ethogram.learner.files import FileError
+    from ethogram.report import experiment_table
 
-    mission, grid = args.mission, list(args.grid)
-    trials, scenarios, ticks = args.trials, args.scenarios, args.ticks
+    mission: Any = args.mission
+    grid, trials, scenarios, ticks = list(args.grid), args.trials, args.scenarios, args.ticks
     if mission == "paper" and not Path("paper").is_file():
         if grid:
             raise UsageError("'paper' is the paper's study with its own grid; drop --grid")
@@ -971,100 +939,84 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         trials = trials or int(PAPER["trials"])
         scenarios = scenarios or int(PAPER["scenarios"])
         ticks = ticks or int(PAPER["ticks"])
-    out = Path(args.out) if args.out is not None else None
-    exp: Experiment
-    claim = None
-    try:
-        if args.resume:
-            if out is None:
-                raise UsageError("--resume continues the experiment in --out DIR; give --out")
-            if out.exists():  # claimed before experiment.json is read
-                claim = claim_folder(out, command_line())
-            if (out / "experiment.json").exists():
-                exp = Experiment.resume(out)
-                given = (
-                    mission is not None
-                    or grid
-                    or args.overrides
-                    or args.stubs
-                    or args.seed is not None
-                )
-                if given:
-                    asked = _experiment(
-                        mission or "intercept", grid, args, trials, scenarios, ticks, out
-                    )
-                    if asked.spec() != exp.spec():
-                        raise UsageError(
-                            f"--resume: the experiment in {out} was started with other "
-                            f"settings; give only --out {out} --resume to continue it as it was"
-                        )
-            else:
-                exp = _experiment(mission, grid, args, trials, scenarios, ticks, out)
-        else:
-            exp = _experiment(mission, grid, args, trials, scenarios, ticks, None)
-            if out is None:
+    out: Any = Path(args.out) if args.out is not None else None
+    if args.resume:  # the API claims the folder, then resumes what it holds (or starts it)
+        if out is None:
+            raise UsageError("--resume continues the experiment in --out DIR; give --out")
+    else:
+        if mission is None:
+            raise UsageError("give a mission (a file or a bundled name), or 'paper'")
+        from ethogram.experiments import parse_grid
+
+        if not parse_grid(grid):
+            raise UsageError(
+                "give at least one --grid KEY=V1,V2,... (or run 'ethogram experiment paper')"
+            )
+        name = Path(mission).stem
+        mission = _load(mission, args.overrides, args.stubs)
+        _print_warnings(mission)
+        if out is None:
+
+            def out(m: Any, seed: int) -> Path:
                 import time
 
-                name = Path(mission).stem if mission else "experiment"
                 stamp = time.strftime("%Y%m%d-%H%M%S")
-                out = _new_folder(Path("runs") / f"{name}-experiment-{stamp}")
-            claim = claim_folder(out, command_line())
-            if (out / "experiment.json").exists():
-                raise UsageError(
-                    f"--out {out} already holds an experiment: continue it with --resume, or "
-                    "choose another folder"
-                )
-            exp.out = out
-        if claim is None:
-            claim = claim_folder(out, command_line())
-        return _run_experiment(args, exp, out)
-    finally:
-        if claim is not None:
-            claim.release()
+                return _new_folder(Path("runs") / f"{name}-experiment-{stamp}")
 
+    progress = _ExperimentProgress()
 
-def _run_experiment(args: argparse.Namespace, exp: Any, out: Path) -> int:
-    from ethogram.learner.files import FileError
-    from ethogram.report import experiment_table
+    def experiment() -> Any:
+        return api.experiment(
+            mission,
+            grid,
+            trials=trials,
+            seed=args.seed,
+            scenarios=scenarios,
+            ticks=ticks,
+            overrides=args.overrides if args.resume else (),
+            stubs=args.stubs if args.resume else (),
+            executor=args.executor,
+            workers=args.workers,
+            address=args.address,
+            out=out,
+            resume=args.resume,
+            progress=progress,
+            started=progress.start,
+            outputs=True,
+            record=args.record,
+        )
 
-    if args.record is not None:
-        exp.record = args.record
-    record = exp.record is not False
-    exp.record = record
-    already = len(exp.load_rows())
-    total = len(exp.cells) * exp.trials
-    progress = _ExperimentProgress(total - already, already)
     try:
-        res = exp.run(args.executor, workers=args.workers, address=args.address, progress=progress)
+        res = _as_flags(experiment)
     except KeyboardInterrupt:
         progress.close()
+        if progress.experiment is None:
+            raise
+        folder = progress.experiment.out
         print(
-            f"ethogram: interrupted; what finished is in {out}/results.csv; continue with: "
-            f"ethogram experiment --out {out} --resume",
+            f"ethogram: interrupted; what finished is in {folder}/results.csv; continue with: "
+            f"ethogram experiment --out {folder} --resume",
             file=sys.stderr,
         )
         return 130
     except FileError as e:
         progress.close()
+        if progress.experiment is None:  # before the first session: nothing ran
+            raise
+        folder = progress.experiment.out
         print(f"ethogram experiment: error: {e}", file=sys.stderr)
         print(
-            f"ethogram experiment: what finished is in {out}/results.csv; free some space or "
-            f"fix the folder, then continue with: ethogram experiment --out {out} --resume",
+            f"ethogram experiment: what finished is in {folder}/results.csv; free some space "
+            f"or fix the folder, then continue with: ethogram experiment --out {folder} --resume",
             file=sys.stderr,
         )
         return EXIT_USAGE
     progress.close()
-    from ethogram.figures import experiment_figures
-
-    figures = experiment_figures(exp, res, out)
-    recording = None
-    if record:
-        from ethogram.recording import record_study
-
-        recording = record_study(res, out / "experiment.rrd")
+    exp = progress.experiment
+    folder, recording = exp.out, res.recording
     if args.json:
         d = res.as_dict()
-        d["figures"] = [str(f) for f in figures]
+        d["figures"] = [str(f) for f in res.figures]
         d["recording"] = str(recording) if recording is not None else None
         print(json.dumps(d))
     else:
@@ -1077,7 +1029,7 @@ def _run_experiment(args: argparse.Namespace, exp: Any, out: Path) -> int:
             + (f", {args.workers} worker{'s' * (args.workers != 1)}" if args.workers else "")
             + ")"
         )
-        print(f"outputs: {out}/ (results.csv, summary.csv, sessions/, figures/)")
+        print(f"outputs: {folder}/ (results.csv, summary.csv, sessions/, figures/)")
         if recording is not None:
             print(f"recording: {recording}  (open it: ethogram view {recording})")
     for f in res.failures:
@@ -1090,36 +1042,11 @@ def _run_experiment(args: argparse.Namespace, exp: Any, out: Path) -> int:
     if res.failures:
         print(
             f"ethogram experiment: {len(res.failures)} session(s) failed (tracebacks in "
-            f"{out}/failures.json); --resume retries them",
+            f"{folder}/failures.json); --resume retries them",
             file=sys.stderr,
         )
         return EXIT_FAULT
     return EXIT_OK
-
-
-def _experiment(
-    mission: str | None,
-    grid: list[str],
-    args: argparse.Namespace,
-    trials: int | None,
-    scenarios: int | None,
-    ticks: int | None,
-    out: Path | None,
-) -> Any:
-    from ethogram.experiments import Experiment, parse_grid
-
-    if mission is None:
-        raise UsageError("give a mission (a file or a bundled name), or 'paper'")
-    axes = parse_grid(grid)
-    if not axes:
-        raise UsageError(
-            "give at least one --grid KEY=V1,V2,... (or run 'ethogram experiment paper')"
-        )
-    m = _load(mission, args.overrides, args.stubs)
-    _print_warnings(m)
-    return Experiment(
-        m, axes, trials=trials or 8, seed=args.seed, scenarios=scenarios, ticks=ticks, out=out
-    )
 
 
 def cmd_schema(args: argparse.Namespace) -> int:

@@ -346,6 +346,9 @@ class ExperimentResult:
     out: Path | None
     wall_time: float = 0.0
     policy_names: list[str] = field(default_factory=list)
+    #: The figures drawn and the study's recording (see :func:`ethogram.api.experiment`).
+    figures: list[Path] = field(default_factory=list)
+    recording: Path | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return {

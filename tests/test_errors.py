@@ -13,6 +13,7 @@ import pytest
 
 import ethogram
 from ethogram import cli
+from ethogram.api import FolderTaken, ResumeConflict
 from ethogram.errors import BadInput, EthogramError, InternalError, RecordingError, UserError
 from ethogram.experiments import GridError
 from ethogram.learner.files import FileError
@@ -91,6 +92,8 @@ USER_ERRORS = [
     RecordingError,
     PluginError,
     GridError,
+    ResumeConflict,
+    FolderTaken,
     cli.UsageError,
     MissionError,
     MissionNotFound,
