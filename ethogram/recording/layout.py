@@ -108,16 +108,16 @@ def blueprint(
         timeline="scenario" if plan.learning else "tick", play_state="following", state="collapsed"
     )
     if not plan.learning:
-        return rrb.Blueprint(_run_views(rrb, plan), time, collapse_panels=True)
+        return rrb.Blueprint(_run_views(plan), time, collapse_panels=True)
     tabs = rrb.Tabs(
-        _curve_views(rrb, plan),
-        _run_views(rrb, plan, name="replayed scenarios (tick timeline)"),
+        _curve_views(plan),
+        _run_views(plan, name="replayed scenarios (tick timeline)"),
         name="learning session",
     )
     return rrb.Blueprint(tabs, time, collapse_panels=True)
 
 
-def _run_views(rrb: Any, plan: Plan, name: str | None = None) -> Any:
+def _run_views(plan: Plan, name: str | None = None) -> Any:
     """The map beside the timelines, the FSA graphs and the log."""
     whole = rrb.TimeAxis(
         view_range=rrb.TimeRange(
@@ -188,7 +188,7 @@ def _map_bounds(size: tuple[float, float], legend: int) -> tuple[float, float, f
     return -2.6 * u, max(w, 1.05 * w), -0.5 * u, h + below
 
 
-def _curve_views(rrb: Any, plan: Plan) -> Any:
+def _curve_views(plan: Plan) -> Any:
     """The learning curves on the ``scenario`` timeline: reward (each scenario's and the running
     mean), policy changes, alpha and epsilon; the Q values of each state; the Q-table at the
     scenario under the cursor. Every plot's x range runs half as far again past the last
