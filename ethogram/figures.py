@@ -125,6 +125,22 @@ def _padded(lo: float, hi: float) -> tuple[float, float]:
     return lo - pad, hi + pad
 
 
+#: The columns of metrics.csv that are not a learner's schedules or values.
+_ROW_COLUMNS = frozenset(
+    {"scenario", "learner", "agent", "reward", "rewarded", "ticks", "decisions"}
+    | {"policy_changes", "outcome"}
+)
+
+
+def _schedule_columns(metrics: dict[str, list[Any]]) -> list[str]:
+    """A session's schedule columns (its learner's ``Learned.schedules``) that hold numbers."""
+    return [
+        k
+        for k, vs in metrics.items()
+        if k not in _ROW_COLUMNS and not k.startswith("Q[") and vs and all(v != "" for v in vs)
+    ]
+
+
 def session_figure(
     metrics: dict[str, list[Any]],
     path: Path,
@@ -157,11 +173,15 @@ def session_figure(
             color=cmap(i % 20),
             label="Q(" + k[2:-1].replace(",", ", ") + ")",
         )
-    a3.set_ylabel("Q value")
+    schedules = [] if qcols else _schedule_columns(metrics)
+    for i, k in enumerate(schedules):  # a learner without values: what it tracks instead
+        a3.plot(sc, [float(v) for v in metrics[k]], lw=1.5, color=cmap(2 * i % 20), label=k)
+    a3.set_ylabel("Q value" if qcols or not schedules else " and ".join(schedules))
     a3.set_xlabel("scenario")
     if ranges is not None:
         a1.set_ylim(*ranges.reward)
-        a3.set_ylim(*ranges.q)
+        if qcols:
+            a3.set_ylim(*ranges.q)
     conv = converged_at(metrics)
     for ax in (a1, a2, a3):
         ax.grid(alpha=0.3)

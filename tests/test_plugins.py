@@ -311,6 +311,9 @@ def test_a_coordinator_without_a_q_table_shows_what_it_learned_everywhere(
     head = (out / "metrics.csv").read_text().splitlines()[0].split(",")
     assert head[8:] == ["best_mean", "outcome"]  # its schedule; no alpha, epsilon or Q columns
     assert (out / "policy.yaml").exists()
+    r = ethogram(None, "plot", str(out), cwd=tmp_path)  # its schedule where Q values would be
+    assert r.returncode == 0, r.stderr
+    assert (out / "learning-role-r1.png").exists() and (out / "learning-role-r2.png").exists()
     r = ethogram(None, "validate", str(out / "policy.yaml"), cwd=tmp_path)
     assert r.returncode == 0, r.stderr  # the exported mission runs without the plugin
     # the recording holds its schedule per agent and no Q plots
