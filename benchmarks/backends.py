@@ -5,8 +5,8 @@ learn``) and each seed, one run per backend (``world.backend=pymunk`` and ``=irs
 drive (``--drive differential`` puts every agent on a differential base as well), exactly as
 ``ethogram run MISSION --seed S --set world.backend=B`` runs it. A run intercepts when the
 agent ``--target`` (default ``tank``) is destroyed. Printed: the intercept rate, the median
-ticks of the runs that intercept, how many runs had a body touch an obstacle (IR-SIM only: its
-bodies overlap instead of pushing), and the time per tick of each backend as a ratio to
+ticks of the runs that intercept, how many runs had a body touch an obstacle (IR-SIM reports
+each touch as an event; its contacts stop the body there, as pymunk's do), and the time per tick of each backend as a ratio to
 pymunk's (runs alternate backends; medians).
 
     python benchmarks/backends.py intercept --seeds 50
