@@ -6,8 +6,8 @@ drive (``--drive differential`` puts every agent on a differential base as well)
 ``ethogram run MISSION --seed S --set world.backend=B`` runs it. A run intercepts when the
 agent ``--target`` (default ``tank``) is destroyed. Printed: the intercept rate, the median
 ticks of the runs that intercept, how many runs had a body touch an obstacle (IR-SIM reports
-each touch as an event; its contacts stop the body there, as pymunk's do), and the time per tick of each backend as a ratio to
-pymunk's (runs alternate backends; medians).
+each touch as an event; its contacts stop the body there, as pymunk's do), and the time per
+tick of each backend as a ratio to pymunk's (runs alternate backends; medians).
 
     python benchmarks/backends.py intercept --seeds 50
     ethogram learn intercept --out L && python benchmarks/backends.py L/policy.yaml --seeds 50

@@ -710,18 +710,20 @@ class Experiment:
         """The keys of a session row's policy and its Q values: ``STATE`` and ``STATE,ACTION``
         for a mission of one learner with one agent; with several (learner, agent) seats,
         ``LEARNER/AGENT:STATE`` and ``LEARNER/AGENT:STATE,ACTION`` for each."""
-        from ethogram.learner.coordinator import state_labels
+        from ethogram.missions.coordinators import COORDINATORS
         from ethogram.missions.learners import learner_specs
 
         specs = learner_specs(self.mission.model)
-        seats = [(name, agent, spec.block) for name, spec in specs.items() for agent in spec.agents]
+        seats = [(name, agent, spec) for name, spec in specs.items() for agent in spec.agents]
         policy: list[str] = []
         q: list[str] = []
-        for name, agent, b in seats:
+        learners = {name: COORDINATORS.get(s.kind).load()(s, 0) for name, s in specs.items()}
+        for name, agent, spec in seats:
             pre = "" if len(seats) == 1 else f"{name}/{agent}:"
-            states = state_labels(len(b.triggers), b.actions, b.state == "bits_and_action")
-            policy += [pre + st for st in states]
-            q += [f"{pre}{st},{a}" for st in states for a in b.actions]
+            got = learners[name].learned(agent)  # its state labels; values or none
+            policy += [pre + st for st in got.states]
+            if got.values is not None:
+                q += [f"{pre}{st},{a}" for st in got.states for a in spec.block.actions]
         return policy, q
 
 
@@ -784,7 +786,7 @@ def results_csv(rows: Sequence[SessionRow], exp: Experiment) -> str:
                 r.rewarded,
                 repr(r.success),
                 r.ticks,
-                *(r.policy[k] for k in pkeys),
+                *(r.policy.get(k, "") for k in pkeys),  # blank: a learner that exports none
                 ";".join(r.matches),
                 *(repr(r.q[k]) for k in qkeys),
                 f"{r.wall_s:.3f}",

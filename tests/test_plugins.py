@@ -350,3 +350,23 @@ def test_a_coordinator_without_a_q_table_shows_what_it_learned_everywhere(
     assert r.returncode == 0, r.stderr
     qb = json.loads((tmp_path / "b" / "q.json").read_text())["learners"]["role"]
     assert qb["agents"] == q["agents"]
+    # an experiment over it: each agent's policy in its row, no Q columns
+    grid = ("--grid", "learn.learners.role.exploration=0.5,2", "--trials", "1")
+    r = ethogram(
+        site,
+        "experiment",
+        str(mission),
+        *grid,
+        "--scenarios",
+        "3",
+        "--executor",
+        "serial",
+        "--out",
+        "x",
+        "--no-record",
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0, r.stderr
+    head = (tmp_path / "x" / "results.csv").read_text().splitlines()[0].split(",")
+    assert "policy[role/r1:00]" in head and "policy[role/r2:11]" in head
+    assert not [c for c in head if c.startswith('"Q[') or c.startswith("Q[")]
