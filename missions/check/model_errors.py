@@ -12,7 +12,8 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
+from pydantic_core import ErrorDetails
 
 from ethogram.assemblages import ASSEMBLAGES, SCHEMAS
 from ethogram.missions.check.paths import fixed_length, keys_of, limits, model_at, unwrap, walk
@@ -83,7 +84,7 @@ def _items(n: int | None, found: str) -> str:
     return f"expected {n} item{'s' if n != 1 else ''}, found {found}"
 
 
-def _rewrite(src: Source, e: Any) -> Diagnostic | None:
+def _rewrite(src: Source, e: ErrorDetails) -> Diagnostic | None:
     """One pydantic error ``e`` as a diagnostic (``None`` where another error says it all)."""
     typ = e["type"]
     inp = e.get("input")
@@ -226,7 +227,7 @@ def _options(kind: str) -> list[str]:
     return reg.names() if reg is not None else []
 
 
-def _field_doc(model: Any, key: str) -> str:
+def _field_doc(model: type[BaseModel] | None, key: str) -> str:
     """`` (what the field is, its unit)`` for ``key`` of ``model``, or ``""``."""
     if model is None:
         return ""

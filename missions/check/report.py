@@ -10,13 +10,10 @@ from __future__ import annotations
 from typing import Literal
 
 from ethogram.missions.errors import Diagnostic, Origin
-from ethogram.missions.source import Source
+from ethogram.missions.source import Path_, Source
 from ethogram.sim.registry import did_you_mean
 
 __all__ = ["Path_", "Report"]
-
-#: A key path in the document: ``("fsa", "hunt", "states", "WAIT", "go", 0, "if")``.
-Path_ = tuple[str | int, ...]
 
 
 class Report:
