@@ -33,7 +33,6 @@ from pydantic import BaseModel, ValidationError
 from ethogram.missions.check.geometry import check_world
 from ethogram.missions.check.graph import check_fsas
 from ethogram.missions.check.learn import MAX_Q_VALUES, check_learn
-from ethogram.missions.check.model_errors import from_pydantic
 from ethogram.missions.check.names import Names, Used, check_names, check_unused
 from ethogram.missions.check.paths import model_at, refs_of
 from ethogram.missions.check.report import Report
@@ -61,6 +60,9 @@ def check(src: Source) -> tuple[BaseModel | None, list[Diagnostic]]:
     try:
         model = model_cls.model_validate(data)
     except ValidationError as e:
+        # Only a broken mission needs pydantic's errors rewritten: a valid one never imports it.
+        from ethogram.missions.check.model_errors import from_pydantic
+
         model = None
         report.diagnostics += from_pydantic(src, e)
     nm = Names(data)

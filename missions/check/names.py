@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import keyword
 import re
-from dataclasses import dataclass, field
 from typing import Any
 
 from pydantic import BaseModel
@@ -135,13 +134,18 @@ class _Malformed(UserError):
     """A section of the document that should be a mapping and is not."""
 
 
-@dataclass
 class Used:
-    """What the FSAs and the learn block refer to (for the "never used" warnings)."""
+    """What the FSAs and the learn block refer to (for the "never used" warnings).
 
-    triggers: set[str] = field(default_factory=set)
-    assemblages: set[str] = field(default_factory=set)
-    fsas: set[str] = field(default_factory=set)
+    A plain class, not a dataclass: the dataclass's generated methods are compiled when the
+    module is imported, which cost the validator's import about a millisecond."""
+
+    __slots__ = ("assemblages", "fsas", "triggers")
+
+    def __init__(self) -> None:
+        self.triggers: set[str] = set()
+        self.assemblages: set[str] = set()
+        self.fsas: set[str] = set()
 
 
 _KIND_WORD = {
