@@ -420,18 +420,26 @@ def _run_session(
         or kept.get("scenarios")
         or "first,last"
     )
+    recorded = rec is not None and (path is not None or rec.live)
+    if recorded:
+        from ethogram.recording import ScenarioSelection
+
+        try:
+            selection = ScenarioSelection.parse(which)
+        except ValueError as e:
+            raise BadInput(f"record_scenarios: {e}") from None
     s.recording = {"record": path is not None, "path": stored, "scenarios": which}
     if started is not None:
         started(s)
     try:
-        if rec is None or (path is None and not rec.live):
+        if rec is None or not recorded:
             return s.run(progress)
-        from ethogram.recording import ScenarioSelection, record_session
+        from ethogram.recording import record_session
 
         res, stream = record_session(
             s,
             path,
-            ScenarioSelection.parse(which),
+            selection,
             progress=progress,
             view=rec.view,
             serve=rec.serve,

@@ -218,3 +218,11 @@ def test_the_command_line_words_the_same_refusals_with_its_flags(tmp_path: Path)
         f"--out {tmp_path} already holds a session: resume it with --resume {tmp_path}, or "
         "choose another folder"
     )
+
+
+def test_a_bad_replay_selection_is_the_users_input(tmp_path: Path) -> None:
+    with pytest.raises(BadInput) as e:
+        ethogram.learn("intercept", scenarios=2, record=tmp_path / "l.rrd", record_scenarios="x")
+    assert str(e.value) == (
+        "record_scenarios: expected first, last, every:N, all or none, found 'x'"
+    )
