@@ -13,7 +13,7 @@ reachability and way-out checks of that FSA, whose findings would only echo it, 
 from __future__ import annotations
 
 from ethogram.missions.check.guards import check_guard
-from ethogram.missions.check.names import Names, Used
+from ethogram.missions.check.names import Names, Used, library_hint
 from ethogram.missions.check.report import Report
 
 __all__ = ["check_fsas"]
@@ -69,7 +69,13 @@ def check_fsas(report: Report, nm: Names, used: Used) -> None:
                     used.assemblages.add(run)
                 else:
                     options = nm.assemblages + nm.fsas
-                    report.unknown((*sp, "run"), "assemblage or FSA", run, options)
+                    report.unknown(
+                        (*sp, "run"),
+                        "assemblage or FSA",
+                        run,
+                        options,
+                        otherwise=library_hint("assemblages", run),
+                    )
             go = st.get("go") if isinstance(st.get("go"), list) else []
             go_known = "go" not in st or isinstance(st["go"], list)
             graph_known = graph_known and go_known

@@ -15,7 +15,7 @@ import bisect
 import re
 from typing import Any
 
-from ethogram.missions.check.names import Names, Used
+from ethogram.missions.check.names import Names, Used, library_hint
 from ethogram.missions.check.report import Path_, Report
 from ethogram.missions.errors import Origin
 from ethogram.missions.guards import DONE, GuardSyntaxError, names, parse_guard
@@ -69,7 +69,14 @@ def check_guard(
         used.triggers.add(n.name)
         if n.name not in nm.triggers and "trigger" not in nm.bad and n.name not in reported:
             reported.add(n.name)
-            report.unknown(n.path, "trigger", n.name, nm.triggers, origin=where(n))
+            report.unknown(
+                n.path,
+                "trigger",
+                n.name,
+                nm.triggers,
+                otherwise=library_hint("triggers", n.name),
+                origin=where(n),
+            )
     if not transition:
         return
     for n in _negated(guard):

@@ -20,7 +20,7 @@ from __future__ import annotations
 from typing import Any
 
 from ethogram.missions.check.guards import check_guard
-from ethogram.missions.check.names import Names, Used, check_refs
+from ethogram.missions.check.names import Names, Used, check_refs, library_hint
 from ethogram.missions.check.paths import model_at
 from ethogram.missions.check.report import Path_, Report
 from ethogram.missions.errors import describe
@@ -265,7 +265,13 @@ def _check_learner(
                 used.fsas.add(a)
                 actions.append(a)
             elif not {"assemblage", "fsa"} & nm.bad:
-                report.unknown(p, "assemblage or FSA", a, nm.assemblages + nm.fsas)
+                report.unknown(
+                    p,
+                    "assemblage or FSA",
+                    a,
+                    nm.assemblages + nm.fsas,
+                    otherwise=library_hint("assemblages", a),
+                )
     # Names below are checked against the actions that exist, so one misspelt action does not
     # turn every correct use of another into an error.
     listed = [a for a in acts if isinstance(a, str)] if isinstance(acts, list) else []

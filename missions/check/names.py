@@ -25,7 +25,7 @@ from ethogram.missions.guards import DONE
 from ethogram.missions.model import mission_model
 from ethogram.sim.errors import UserError
 
-__all__ = ["Names", "Used", "check_names", "check_refs", "check_unused"]
+__all__ = ["Names", "Used", "check_names", "check_refs", "check_unused", "library_hint"]
 
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -128,6 +128,23 @@ class Names:
             "trigger": self.triggers,
             "assemblage": self.assemblages,
         }[kind]
+
+
+def library_hint(section: str, name: str) -> str:
+    """The hint for a name a mission uses without declaring it that is a library entry's kind
+    (``run: Wander``, ``if: Near``): declare one under ``section`` (``assemblages`` or
+    ``triggers``) with ``use: NAME``. Empty when ``name`` is no library entry."""
+    if section == "assemblages":
+        from ethogram.assemblages import ASSEMBLAGES as registry
+    else:
+        from ethogram.triggers import TRIGGERS as registry
+    if name not in registry.names():
+        return ""
+    kind = section[:-1]
+    return (
+        f"; '{name}' is a library {kind}: declare one under '{section}' with 'use: {name}' "
+        f"(for example {section}: {{{name.upper()}: {{use: {name}}}}}) and use its name here"
+    )
 
 
 class _Malformed(UserError):

@@ -512,3 +512,35 @@ def test_bad_trigger_names(name: str) -> None:
 )
 def test_describe(value: object, text: str) -> None:
     assert describe(value) == text
+
+
+def test_a_library_name_used_undeclared_says_how_to_declare_it() -> None:
+    """``run: Stop`` or ``if: AtGoal`` names a library kind, not one of the mission's own
+    assemblages or triggers: the message says to declare one with ``use:``."""
+    text = edit(
+        (
+            "        run: WAIT\n        go: [{if: CAN_INTERCEPT",
+            "        run: Stop\n        go: [{if: AtGoal",
+        ),
+    )
+    _, diags = run_check(text)
+    assert lines(diags) == [
+        "m.yaml:30:14: error: fsa.hunt.states.WAIT.run: unknown assemblage or FSA 'Stop'; 'Stop' "
+        "is a library assemblage: declare one under 'assemblages' with 'use: Stop' (for example "
+        "assemblages: {STOP: {use: Stop}}) and use its name here",
+        "m.yaml:31:19: error: fsa.hunt.states.WAIT.go[0].if: unknown trigger 'AtGoal'; 'AtGoal' is "
+        "a library trigger: declare one under 'triggers' with 'use: AtGoal' (for example "
+        "triggers: {ATGOAL: {use: AtGoal}}) and use its name here",
+    ]
+
+
+def test_a_near_miss_of_a_declared_name_still_suggests_it() -> None:
+    _, diags = run_check(
+        edit(
+            ("        run: WAIT\n        go: [{if: CAN", "        run: Wait\n        go: [{if: CAN")
+        )
+    )
+    assert lines(diags) == [
+        "m.yaml:30:14: error: fsa.hunt.states.WAIT.run: unknown assemblage or FSA 'Wait'; "
+        "did you mean 'WAIT'?"
+    ]
