@@ -494,10 +494,6 @@ class Session:
         return self.seat.states
 
     @property
-    def agent_index(self) -> int:
-        return list(self.mission.model.agents).index(self.seat.agent)
-
-    @property
     def rows(self) -> list[ScenarioRow]:
         return self.seat.rows
 

@@ -36,7 +36,7 @@ import contextlib
 import importlib
 import importlib.util
 import io
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -249,11 +249,6 @@ def world_backend(
 def make_world(backend: str, spec: WorldSpec, seed: int) -> WorldPort:
     """Build the world ``backend`` names (``UnknownEntry``, :class:`BackendUnavailable`)."""
     return WORLDS.get(backend).load()(spec, seed)  # type: ignore[no-any-return]
-
-
-def known_backends() -> Sequence[str]:
-    """The registered backends' names, in registration order."""
-    return WORLDS.names()
 
 
 world_backend(
