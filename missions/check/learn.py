@@ -65,6 +65,7 @@ def check_learn(report: Report, nm: Names, used: Used) -> None:
                 model = model_at(base, src.data, mission_model(src.data))
                 check_refs(report, model, entry, base, nm)
                 _check_team(report, nm, entry, base)
+                _check_share(report, entry, base)
                 _check_learner(report, nm, used, entry, base)
     _check_learned_states(report, nm)
 
@@ -105,6 +106,25 @@ def _check_team(report: Report, nm: Names, entry: dict[str, Any], base: Path_) -
                 "or a learner of its own)",
                 code="learn",
             )
+
+
+def _check_share(report: Report, entry: dict[str, Any], base: Path_) -> None:
+    """A warning for ``share: true`` on a learner of one agent: there is no other agent to
+    share its table with, so the key changes nothing (a team was probably meant)."""
+    if entry.get("share") is not True:
+        return
+    agents = entry.get("agents")
+    one = "agent" in entry and agents is None
+    if isinstance(agents, list) and len({a for a in agents if isinstance(a, str)}) == 1:
+        one = True
+    if one:
+        report.at(
+            (*base, "share"),
+            "share has no effect on a learner of one agent (it shares a table among the "
+            "agents of a team: give agents a list of two or more)",
+            severity="warning",
+            code="learn",
+        )
 
 
 def _check_learned_states(report: Report, nm: Names) -> None:

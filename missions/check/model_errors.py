@@ -140,8 +140,13 @@ def _unknown_key(key: str, parent: Path_, src: Source) -> str:
     if not hint:  # a member parameter without its prefix: aim for intercept_aim
         prefixed = [a for a in allowed if a.endswith(f"_{key}")]
         hint = f"; did you mean '{prefixed[0]}'?" if len(prefixed) == 1 else ""
-    if not hint and allowed and len(allowed) <= 12:
-        hint = "; expected one of: " + ", ".join(allowed)
+    if not hint and allowed:
+        use = src.get(parent)
+        use = use.get("use") if isinstance(use, dict) else None
+        if len(allowed) <= 12 or not isinstance(use, str):
+            hint = "; expected one of: " + ", ".join(allowed)
+        else:  # a library entry with many parameters: where they are explained
+            hint = f"; `ethogram reference` lists the {len(allowed)} keys of {use}"
     return f"unknown key '{key}'{hint}"
 
 

@@ -291,6 +291,21 @@ def test_few_allowed_keys_are_listed_when_none_is_close() -> None:
     assert "unknown key 'xyz'; expected one of: if, to" in [d.message for d in diags]
 
 
+def test_many_allowed_keys_point_at_the_reference() -> None:
+    """A library entry with more keys than fit a line: the message says where they are."""
+    _, diags = run_check(
+        edit(
+            (
+                "INTERCEPT: {use: Intercept, target: tank}",
+                "INTERCEPT: {use: Intercept, target: tank, xyz: 1}",
+            )
+        )
+    )
+    (msg,) = [d.message for d in diags if "xyz" in d.message]
+    assert msg.startswith("unknown key 'xyz'; `ethogram reference` lists the ")
+    assert msg.endswith(" keys of Intercept")
+
+
 def test_did_you_mean_helper() -> None:
     assert did_you_mean("Nera", ["Near", "Never"]) == "; did you mean 'Near'?"
     assert did_you_mean("near", ["Near"]) == "; did you mean 'Near'?"
@@ -543,4 +558,34 @@ def test_a_near_miss_of_a_declared_name_still_suggests_it() -> None:
     assert lines(diags) == [
         "m.yaml:30:14: error: fsa.hunt.states.WAIT.run: unknown assemblage or FSA 'Wait'; "
         "did you mean 'WAIT'?"
+    ]
+
+
+LEARNERS = """\
+learn:
+  learners:
+    solo:
+      agents: [mine]
+      share: true
+      triggers: [NEAR, CAN_INTERCEPT]
+      actions: [WAIT, INTERCEPT, TERMINATE]
+      reward: [{action: TERMINATE, if: NEAR, value: 10}]
+    also:
+      agent: tank
+      share: false
+      triggers: [CAUGHT]
+      actions: [DRIVE, WAIT]
+      reward: [{action: WAIT, if: CAUGHT, value: 1}]
+"""
+
+
+def test_share_on_a_learner_of_one_agent_is_a_warning() -> None:
+    """``share: true`` with one agent changes nothing: a warning at the key (a team was
+    probably meant); ``share: false`` says nothing."""
+    _, diags = run_check(BASE + LEARNERS)
+    assert lines(diags) == []
+    assert lines(diags, "warning") == [
+        "m.yaml:49:14: warning: learn.learners.solo.share: share has no effect on a learner of "
+        "one agent (it shares a table among the agents of a team: give agents a list of two or "
+        "more)"
     ]
