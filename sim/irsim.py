@@ -56,9 +56,6 @@ from ethogram.sim.world import AgentSpec, AgentState, World, WorldSpec
 
 __all__ = ["IrsimWorld", "scene"]
 
-#: The IR-SIM release this adapter is written and tested against.
-IRSIM_VERSION = "2.12"
-
 _NONE: frozenset[str] = frozenset()
 
 #: IR-SIM's ``gravity`` (m/s^2, its default): with a robot's friction it caps the robot's

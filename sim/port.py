@@ -163,13 +163,17 @@ class BackendUnavailable(UserError, ImportError):
 class WorldKind:
     """A registered world backend: ``factory(spec, seed)`` builds it (a callable, or
     ``"module:attr"`` imported on first use). ``requires`` names the module it needs, missing
-    when its extra is not installed; ``install`` says how to get it."""
+    when its extra is not installed; ``install`` says how to get it; ``distribution`` and
+    ``version`` the package that provides the module and the release it is written for (a
+    prefix: ``"2.12"`` accepts 2.12.0 and 2.12.3, not 2.13)."""
 
     name: str
     summary: str
     factory: Callable[..., Any] | str
     requires: str | None = None
     install: str | None = None
+    distribution: str | None = None
+    version: str | None = None
 
     def missing(self) -> str | None:
         """Why this backend cannot run here, or ``None``: its module is not installed, or it
@@ -189,6 +193,12 @@ class WorldKind:
                 f"the world backend '{self.name}' needs the module '{self.requires}', which "
                 f"is not installed{how}"
             )
+        found_version = self._other_version()
+        if found_version is not None:
+            return (
+                f"the world backend '{self.name}' is written for {self.distribution} "
+                f"{self.version}, found {self.distribution} {found_version}{how}"
+            )
         fault = _import_fault(self.requires)
         if fault is None:
             return None
@@ -196,6 +206,20 @@ class WorldKind:
             f"the world backend '{self.name}' needs the module '{self.requires}', which is "
             f"installed but cannot be imported ({fault}){how}"
         )
+
+    def _other_version(self) -> str | None:
+        """The installed release of ``distribution`` when it is not ``version``, else ``None``
+        (also when either is not given, or the package's metadata cannot be read: a module
+        found on the path without an install says nothing about its release)."""
+        if self.distribution is None or self.version is None:
+            return None
+        from importlib import metadata
+
+        try:
+            v = metadata.version(self.distribution)
+        except (metadata.PackageNotFoundError, ValueError):
+            return None
+        return None if v == self.version or v.startswith(self.version + ".") else v
 
     def load(self) -> Callable[..., Any]:
         """The factory, imported on first use when given as ``"module:attr"``."""
@@ -239,11 +263,15 @@ def world_backend(
     *,
     requires: str | None = None,
     install: str | None = None,
+    distribution: str | None = None,
+    version: str | None = None,
 ) -> WorldKind:
     """Register a world backend: a mission with ``world.backend: name`` runs in
     ``factory(spec, seed)``, which returns a :class:`WorldPort`. A plugin calls this when it is
-    loaded (:mod:`ethogram.plugins`)."""
-    return WORLDS.register(name, WorldKind(name, summary, factory, requires, install))
+    loaded (:mod:`ethogram.plugins`). ``requires``, ``install``, ``distribution`` and
+    ``version``: see :class:`WorldKind`."""
+    kind = WorldKind(name, summary, factory, requires, install, distribution, version)
+    return WORLDS.register(name, kind)
 
 
 def make_world(backend: str, spec: WorldSpec, seed: int) -> WorldPort:
@@ -263,4 +291,6 @@ world_backend(
     "its own kinematics and geometry",
     requires="irsim",
     install="pip install 'ethogram[irsim]'",
+    distribution="ir-sim",
+    version="2.12",
 )

@@ -121,6 +121,46 @@ def test_a_backend_whose_module_is_missing_says_how_to_install_it() -> None:
         WORLDS.unregister("faraway")
 
 
+def test_a_backend_of_another_release_than_it_is_written_for_says_which() -> None:
+    """The installed release is read from the package's metadata (nothing is imported): a
+    backend written for another release names both; the release it is written for passes."""
+    from importlib import metadata
+
+    have = metadata.version("pymunk")
+    world_backend(
+        "elsewhen",
+        "ethogram.sim.world:World",
+        "pymunk's world, for a pymunk that is not installed",
+        requires="pymunk",
+        install="pip install 'pymunk==0.1.*'",
+        distribution="pymunk",
+        version="0.1",
+    )
+    try:
+        assert WORLDS.get("elsewhen").missing() == (
+            f"the world backend 'elsewhen' is written for pymunk 0.1, found pymunk {have}: "
+            "pip install 'pymunk==0.1.*'"
+        )
+        with pytest.raises(MissionError) as e:
+            ethogram.load("intercept", ["world.backend=elsewhen"])
+        assert f"is written for pymunk 0.1, found pymunk {have}" in str(e.value)
+    finally:
+        WORLDS.unregister("elsewhen")
+    major_minor = ".".join(have.split(".")[:2])
+    fits = world_backend(
+        "elsewhen",
+        "ethogram.sim.world:World",
+        "pymunk's world",
+        requires="pymunk",
+        distribution="pymunk",
+        version=major_minor,
+    )
+    try:
+        assert fits.missing() is None
+    finally:
+        WORLDS.unregister("elsewhen")
+
+
 HIDE_IRSIM = (
     "import sys; sys.modules['irsim'] = None; from ethogram.cli import main; "
     "sys.exit(main(sys.argv[1:]))"
