@@ -285,12 +285,12 @@ def test_a_tick_cut_short_leaves_a_recording_of_the_ticks_before(tmp_path: Path)
 def test_assemblages_record_only_during_a_recorded_run() -> None:
     from ethogram.missions.runtime import Runtime
     from ethogram.recording import RunRecorder
-    from ethogram.recording.behaviours import _assemblages
+    from ethogram.recording.behaviours import assemblages_under
     from ethogram.streams import Sink, Target
 
     rt = Runtime(ethogram.load("intercept"), 1)
     rec = RunRecorder(Sink(Target("unused")), rt)
-    parts = [a for c in rt.controllers for a in _assemblages(c.behaviour)]
+    parts = [a for c in rt.controllers for a in assemblages_under(c.behaviour)]
     rec.begin()
     assert all(a.record is not None for a in parts)
     rec.end(rt.run(observer=rec))

@@ -23,7 +23,7 @@ def state_names(b: Any) -> list[str]:
     return list(names) if names is not None else [b.name]
 
 
-def _used_fsas(runtime: Any) -> list[str]:
+def used_fsas(runtime: Any) -> list[str]:
     """The FSAs the agents run (their own and the sub-FSAs under them), in the mission's order."""
     from ethogram.missions.fsa import FSA
 
@@ -42,7 +42,7 @@ def _used_fsas(runtime: Any) -> list[str]:
     return [f for f in runtime.mission.model.fsa if f in seen]
 
 
-def _sub_fsas(model: Any) -> dict[str, dict[str, str]]:
+def sub_fsas(model: Any) -> dict[str, dict[str, str]]:
     """Per FSA of the mission, its states that run a sub-FSA and which."""
     return {
         f: {name: st.run for name, st in spec.states.items() if st.run in model.fsa}
@@ -50,7 +50,7 @@ def _sub_fsas(model: Any) -> dict[str, dict[str, str]]:
     }
 
 
-def _under(subs: dict[str, dict[str, str]], tops: Sequence[str]) -> list[str]:
+def fsas_under(subs: dict[str, dict[str, str]], tops: Sequence[str]) -> list[str]:
     """The FSAs ``tops`` and every sub-FSA their states run, at any depth."""
     out: list[str] = []
     todo = list(tops)
@@ -62,7 +62,7 @@ def _under(subs: dict[str, dict[str, str]], tops: Sequence[str]) -> list[str]:
     return out
 
 
-def _used_triggers(controller: Any) -> dict[str, Any]:
+def used_triggers(controller: Any) -> dict[str, Any]:
     """The controller's named triggers that its behaviour (FSA, sub-FSAs, learner) can
     evaluate."""
     from ethogram.missions.fsa import triggers_of
@@ -71,7 +71,7 @@ def _used_triggers(controller: Any) -> dict[str, Any]:
     return {n: t for n, t in controller.triggers.items() if id(t) in seen}
 
 
-def _active_triggers(controller: Any) -> set[int]:
+def active_trigger_ids(controller: Any) -> set[int]:
     """The ids of the triggers the active states use (the behaviour's ``active_triggers()``:
     the guards and ``end`` guards of the active state at each level of the FSA, and everything
     a learner choosing there can evaluate). The other triggers are not evaluated until a state
@@ -93,7 +93,7 @@ def _trigger_ids(triggers: Iterable[Any]) -> set[int]:
     return seen
 
 
-def _assemblages(behaviour: Any) -> list[Any]:
+def assemblages_under(behaviour: Any) -> list[Any]:
     """Every assemblage under a behaviour (an FSA's states, sub-FSAs, a learner's actions),
     once each, in the order they are first found."""
     from ethogram.assemblages import Assemblage

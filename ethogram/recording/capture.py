@@ -7,34 +7,40 @@ from itertools import chain
 from typing import Any
 
 from ethogram.recording.behaviours import (
-    _active_triggers,
-    _assemblages,
-    _sub_fsas,
-    _under,
-    _used_triggers,
+    active_trigger_ids,
+    assemblages_under,
+    fsas_under,
     state_names,
+    sub_fsas,
+    used_triggers,
 )
-from ethogram.recording.columns import _run_columns
-from ethogram.recording.graphs import _graph_drawing, _layouts
+from ethogram.recording.columns import run_columns
+from ethogram.recording.graphs import fsa_layouts, graph_drawing
 from ethogram.recording.rows import (
     ONLY_COMMAND,
     ONLY_POSITION,
     ROW,
-    _AgentBuffer,
-    _RunBatch,
-    _Styles,
+    AgentBuffer,
+    RunBatch,
+    Styles,
 )
-from ethogram.recording.scene import _legend, _log_geometry, _log_grid, _log_legend, _schema_colors
+from ethogram.recording.scene import (
+    legend_entries,
+    log_geometry,
+    log_grid,
+    log_legend,
+    schema_palette,
+)
 from ethogram.recording.style import (
-    _AIM,
-    _BIG_SENSOR,
-    _FALSE,
-    _TRUE,
-    _circle,
-    _colors,
-    _label_offset,
-    _text_height,
-    _u32,
+    AIM,
+    BIG_SENSOR,
+    FALSE,
+    TRUE,
+    circle_points,
+    label_offset,
+    palette_colors,
+    text_height,
+    u32,
 )
 from ethogram.streams import Sink
 
@@ -63,7 +69,7 @@ class _Track:
 
     __slots__ = ("agent", "aims", "buf", "controller", "index", "leaf", "log_seen", "state")
 
-    def __init__(self, index: int, agent: Any, controller: Any, buf: _AgentBuffer) -> None:
+    def __init__(self, index: int, agent: Any, controller: Any, buf: AgentBuffer) -> None:
         self.index = index
         self.agent = agent
         self.controller = controller
@@ -87,7 +93,7 @@ class RunRecorder:
     running assemblage's member names, trigger values) is kept only when it changes. At
     :meth:`flush` (every ``flush_every`` ticks, and when the owner of the recorder says so: at
     the end of a recorded run or session, or on Ctrl-C) the buffers go to the sink as captured,
-    and :func:`_run_columns` builds the columns where the stream lives.
+    and :func:`run_columns` builds the columns where the stream lives.
 
     A trail is one entity per agent whose rows are the path so far (a point every
     ``trail_every`` ticks, a row every ``trail_rows`` ticks and at the end of the run): the
@@ -111,7 +117,7 @@ class RunRecorder:
         self.trail_rows = trail_rows
         self.names = [a.name for a in self.world.agents]
         self.speeds = [a.spec.max_speed for a in self.world.agents]
-        self.buffers = [_AgentBuffer() for _ in self.names]
+        self.buffers = [AgentBuffer() for _ in self.names]
         self.tick_offset = 0
         #: The runs the buffers hold: (first tick, scenario), in tick order.
         self._spans: list[tuple[int, int | None]] = []
@@ -121,11 +127,11 @@ class RunRecorder:
         from ethogram.missions.fsa import FSA
 
         #: Per agent, its assemblages: during a run they append their vectors to its buffer.
-        self._assemblages = [_assemblages(c.behaviour) for c in runtime.controllers]
+        self._assemblages = [assemblages_under(c.behaviour) for c in runtime.controllers]
         #: Per agent, whether an FSA runs it (its state timeline shows the top-level state).
         self._is_fsa = [isinstance(c.behaviour, FSA) for c in runtime.controllers]
         #: Per agent, the named triggers its behaviour can evaluate (the others never change).
-        self._used = [_used_triggers(c) for c in runtime.controllers]
+        self._used = [used_triggers(c) for c in runtime.controllers]
         self._triggers = [
             [_Trigger(f"{name}/{tname}", t) for tname, t in used.items()]
             for name, used in zip(self.names, self._used, strict=True)
@@ -137,19 +143,19 @@ class RunRecorder:
         self._obj_xy: list[float] = []  # x, y of each free object, flat
         #: The agents of the run under way, and of those the ones still in it (see begin()).
         self._tracks: list[_Track] = []
-        self._live: list[tuple[_Track, Any, Any, _AgentBuffer, tuple]] = []
+        self._live: list[tuple[_Track, Any, Any, AgentBuffer, tuple]] = []
         #: The replays begun since the last flush: (first tick, scenario).
         self._replays: list[tuple[int, int]] = []
-        # What the columns are built with, fixed for the recording (see _Styles)
+        # What the columns are built with, fixed for the recording (see Styles)
         w, h = self.world.spec.size
-        self.colors = _colors(len(self.names))
+        self.colors = palette_colors(len(self.names))
         self.big_sensor = [
-            ag.spec.sensor is not None and ag.spec.sensor.range >= _BIG_SENSOR * min(w, h)
+            ag.spec.sensor is not None and ag.spec.sensor.range >= BIG_SENSOR * min(w, h)
             for ag in self.world.agents
         ]
-        self.schema_colors = _schema_colors(runtime)
-        self.layouts = _layouts(runtime)
-        self.styles = _Styles(
+        self.schema_colors = schema_palette(runtime)
+        self.layouts = fsa_layouts(runtime)
+        self.styles = Styles(
             world_size=(float(w), float(h)),
             colors=[int(c) for c in self.colors],
             sensors=[
@@ -162,7 +168,7 @@ class RunRecorder:
                 getattr(c.behaviour, "name", None) if fsa else None
                 for c, fsa in zip(runtime.controllers, self._is_fsa, strict=True)
             ],
-            subs=_sub_fsas(runtime.mission.model),
+            subs=sub_fsas(runtime.mission.model),
             boxes={
                 f: {n: (b.x, b.y, b.w, b.h) for n, b in lay.boxes.items()}
                 for f, lay in self.layouts.items()
@@ -183,12 +189,12 @@ class RunRecorder:
         w, h = world.spec.size
         # Rerun's 2D views point y down (image coordinates); the world's y points up.
         log("world/map", "Transform3D", translation=[0, h, 0], scale=[1, -1, 1], static=True)
-        _log_grid(log, w, h)
-        _log_geometry(log, world)
+        log_grid(log, w, h)
+        log_geometry(log, world)
         self._log_agents()
         self._log_timelines()
         self._log_graphs()
-        _log_legend(log, _legend(self.rt), w, h)
+        log_legend(log, legend_entries(self.rt), w, h)
         self.sink.flush()
 
     def _log_agents(self) -> None:
@@ -197,7 +203,7 @@ class RunRecorder:
         range, and the styles of its vectors, aim point and trail."""
         log, world = self.sink.log, self.world
         w, h = world.spec.size
-        u = _text_height(w, h)
+        u = text_height(w, h)
         for i, ag in enumerate(world.agents):
             base = f"world/map/agents/{ag.name}"
             c = int(self.colors[i])
@@ -209,7 +215,7 @@ class RunRecorder:
                 "Points2D",
                 positions=[[0, 0]],
                 radii=[r],
-                colors=_u32(c),
+                colors=u32(c),
                 static=True,
             )
             log(
@@ -217,22 +223,22 @@ class RunRecorder:
                 "LineStrips2D",
                 strips=[[[0.15 * r, 0], [r, 0]]],
                 radii=[max(0.12 * r, 0.0012 * max(w, h))],
-                colors=_u32(0xFFFFFFD0),
+                colors=u32(0xFFFFFFD0),
                 draw_order=_OVER_POINTS,  # on the disc (points are drawn over lines)
                 static=True,
             )
             log(
                 f"{base}/label",
                 "Points2D",
-                positions=[[0, _label_offset(i, r, u)]],
+                positions=[[0, label_offset(i, r, u)]],
                 radii=[0.001],
-                colors=_u32(c | 0xFF),
+                colors=u32(c | 0xFF),
                 show_labels=True,
                 static=True,
             )
             if ag.spec.sensor is not None:
                 rng = ag.spec.sensor.range
-                ring = _u32(c & 0xFFFFFF00 | 0x50)
+                ring = u32(c & 0xFFFFFF00 | 0x50)
                 if self.big_sensor[i]:  # drawn cut to the map by the rows
                     log(f"{base}/sensor", "LineStrips2D.from_fields", colors=ring, static=True)
                     log(f"{base}/sensor", "LineStrips2D.from_fields", radii=[0.05], static=True)
@@ -240,7 +246,7 @@ class RunRecorder:
                     log(
                         f"{base}/sensor",
                         "LineStrips2D",
-                        strips=[_circle(rng)],
+                        strips=[circle_points(rng)],
                         colors=ring,
                         radii=[0.05],
                         static=True,
@@ -249,7 +255,7 @@ class RunRecorder:
             log(
                 f"{base}/command",
                 "Arrows2D.from_fields",
-                colors=_u32(c),
+                colors=u32(c),
                 radii=[0.003 * e],
                 static=True,
             )
@@ -264,7 +270,7 @@ class RunRecorder:
                 f"{base}/aim",
                 "Points2D.from_fields",
                 radii=[max(0.35, 0.006 * e)],
-                colors=_u32(_AIM),
+                colors=u32(AIM),
                 static=True,
             )
             log(
@@ -293,7 +299,7 @@ class RunRecorder:
                     "StateConfiguration",
                     values=["true", "false"],
                     labels=[tname, f"not {tname}"],
-                    colors=_u32(_TRUE, _FALSE),
+                    colors=u32(TRUE, FALSE),
                     static=True,
                 )
         if self._replays:
@@ -305,7 +311,7 @@ class RunRecorder:
         with their guards. Where each agent is goes on at ``graph/<fsa>/at/<agent>``, in the
         agent's colour, from the state rows."""
         for fsa, lay in self.layouts.items():
-            for path, archetype, fields in _graph_drawing(lay):
+            for path, archetype, fields in graph_drawing(lay):
                 self.sink.log(f"graph/{fsa}{path}", archetype, static=True, **fields)
         subs = self.styles.subs
         for i, (name, c) in enumerate(zip(self.names, self.rt.controllers, strict=True)):
@@ -313,12 +319,12 @@ class RunRecorder:
             tops = (
                 [root] if root is not None else [a for a in state_names(c.behaviour) if a in subs]
             )
-            for fsa in _under(subs, tops):
+            for fsa in fsas_under(subs, tops):
                 if fsa in self.layouts:
                     self.sink.log(
                         f"graph/{fsa}/at/{name}",
                         "Boxes2D.from_fields",
-                        colors=_u32(int(self.colors[i])),
+                        colors=u32(int(self.colors[i])),
                         radii=[2.2],
                         static=True,
                     )
@@ -464,7 +470,7 @@ class RunRecorder:
             tr.state = state
             triggers = self._triggers[tr.index]
             if triggers:
-                used = _active_triggers(c)
+                used = active_trigger_ids(c)
                 for trig in triggers:
                     trig.active = id(trig.trigger) in used
             b.label_ticks.append(tick)
@@ -480,7 +486,7 @@ class RunRecorder:
             b.names.append(leaf.labels)
             b.gains.append(leaf.gains)
 
-    def _sample(self, b: _AgentBuffer) -> None:
+    def _sample(self, b: AgentBuffer) -> None:
         """Put the rows not sampled yet into the trail of the run under way: their position
         every ``trail_every`` ticks of the run, a trail row every ``trail_rows`` ticks. (Done
         when rows leave the buffer, and before a run's last point; not every tick.)"""
@@ -545,12 +551,12 @@ class RunRecorder:
 
     # -- flushing ---------------------------------------------------------------------------
     def flush(self) -> None:
-        """Hand everything buffered to the sink as it was captured; :func:`_run_columns` builds
+        """Hand everything buffered to the sink as it was captured; :func:`run_columns` builds
         the columns where the stream lives (in the writer process, by default: off the
         simulation's core)."""
         for b in self.buffers:
             self._sample(b)
-        batch = _RunBatch(
+        batch = RunBatch(
             dt=self.world.dt,
             spans=self._spans,
             agents=[
@@ -575,7 +581,7 @@ class RunRecorder:
         self._state_rows = {}
         self._log_rows = ([], [], [])
         self._obj_ticks, self._obj_n, self._obj_xy = [], [], []
-        self.sink.derive(_run_columns, batch)
+        self.sink.derive(run_columns, batch)
         self._pending = 0
         self._next_tick = -1  # the rows start afresh
         self._spans = self._spans[-1:]  # the run under way, if any

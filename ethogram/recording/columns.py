@@ -1,4 +1,4 @@
-"""Building the columns of a batch of runs (:func:`_run_columns`), where the stream lives:
+"""Building the columns of a batch of runs (:func:`run_columns`), where the stream lives:
 positions, commands and schema vectors as arrows, headings, aim points, trails, sensor
 ranges cut to the map, states and triggers on their timelines, where each agent is in each FSA
 graph, the log."""
@@ -15,15 +15,15 @@ from ethogram.recording.rows import (
     ONLY_COMMAND,
     ONLY_POSITION,
     ROW,
-    _AgentBuffer,
-    _RunBatch,
-    _Styles,
+    AgentBuffer,
+    RunBatch,
+    Styles,
 )
-from ethogram.recording.style import _TEXT, ARROW_SECONDS, _circle
+from ethogram.recording.style import ARROW_SECONDS, TEXT, circle_points
 from ethogram.streams import Index, Strips
 
 
-def _run_columns(batch: _RunBatch) -> list[tuple[str, Index, str, dict[str, Any], Any]]:
+def run_columns(batch: RunBatch) -> list[tuple[str, Index, str, dict[str, Any], Any]]:
     """The columns of a batch of runs: ``(path, index, archetype, fields, partition)`` per
     :meth:`~ethogram.streams.Sink.send_columns` call."""
     out: list[tuple[str, Index, str, dict[str, Any], Any]] = []
@@ -74,7 +74,7 @@ def _run_columns(batch: _RunBatch) -> list[tuple[str, Index, str, dict[str, Any]
                 "Arrows2D",
                 np.asarray([len(n) for n in b.names], dtype=np.int64),
                 labels=names,
-                colors=np.asarray([st.schema_colors.get(n, _TEXT) for n in names], np.uint32),
+                colors=np.asarray([st.schema_colors.get(n, TEXT) for n in names], np.uint32),
             )
         if b.trail:
             rows = np.array(b.trail, dtype=np.int64).reshape(-1, 3)
@@ -120,7 +120,7 @@ def _run_columns(batch: _RunBatch) -> list[tuple[str, Index, str, dict[str, Any]
     return out
 
 
-def _align(batch: _RunBatch) -> None:
+def _align(batch: RunBatch) -> None:
     """Cut the parallel columns of each kind of row to the shortest, in place: a Ctrl-C between
     two appends of one row leaves one longer than the other (vectors and aim points no row
     refers to are left out where they are used)."""
@@ -149,7 +149,7 @@ def _dense_columns(
     starts: np.ndarray,
     base: str,
     max_speed: float,
-    b: _AgentBuffer,
+    b: AgentBuffer,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """An agent's dense rows: its positions, commands, schema vectors and aim points (``starts``:
     the first tick of each run). Returns the ticks and positions, the ticks and headings of the
@@ -205,7 +205,7 @@ def _dense_columns(
     return pos_ticks, pos, act_ticks, heading
 
 
-def _gains(b: _AgentBuffer, ticks: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+def _gains(b: AgentBuffer, ticks: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """The gain of each schema vector of the rows (``vectors``: how many each row has), from
     the assemblage running at the row's tick."""
     table = [b.gains_before, *b.gains]
@@ -225,7 +225,7 @@ def _aim_column(
     index: Callable[[Any], Index],
     starts: np.ndarray,
     base: str,
-    b: _AgentBuffer,
+    b: AgentBuffer,
     rows: np.ndarray,
     ticks: np.ndarray,
     first: np.ndarray,
@@ -329,7 +329,7 @@ def _sensor_column(
     send: Callable[..., None],
     index: Callable[[Any], Index],
     base: str,
-    st: _Styles,
+    st: Styles,
     rng: float,
     at: np.ndarray,
     pos_ticks: np.ndarray,
@@ -343,7 +343,7 @@ def _sensor_column(
     at, centres = at[ok], pos[k[ok]]
     if not len(at):
         return
-    strips, per_row = _clipped_rings(_circle(rng, 96)[:-1], centres, *st.world_size)
+    strips, per_row = _clipped_rings(circle_points(rng, 96)[:-1], centres, *st.world_size)
     send(f"{base}/sensor", index(at), "LineStrips2D", per_row, strips=strips)
 
 
@@ -412,7 +412,7 @@ def _crossings(out: np.ndarray, inner: np.ndarray, w: float, h: float) -> np.nda
 def _graph_rows(
     send: Callable[..., None],
     index: Callable[[Any], Index],
-    st: _Styles,
+    st: Styles,
     agent: str,
     i: int,
     before: str | None,
@@ -456,7 +456,7 @@ def _graph_rows(
         )
 
 
-def _placed(st: _Styles, root: str | None, state: str | None) -> list[tuple[str, str]]:
+def _placed(st: Styles, root: str | None, state: str | None) -> list[tuple[str, str]]:
     """The (FSA, state) pairs a state path (``PARENT/CHILD``) puts an agent in: its FSA's state,
     and the state of each sub-FSA on the path. A learner's path starts with its action, which
     may be a sub-FSA."""

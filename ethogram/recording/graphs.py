@@ -7,25 +7,25 @@ from typing import Any
 
 import numpy as np
 
-from ethogram.recording.behaviours import _used_fsas
-from ethogram.recording.style import _TEXT, _u32
+from ethogram.recording.behaviours import used_fsas
+from ethogram.recording.style import TEXT, u32
 
 #: The FSA graph panel's width over its height, as the blueprint lays it out.
 _GRAPH_ASPECT = 2.4
 
 
-def _layouts(runtime: Any) -> dict[str, Any]:
+def fsa_layouts(runtime: Any) -> dict[str, Any]:
     """The layout of each FSA the agents run (see :mod:`ethogram.missions.layout`), made once
     per process for each FSA."""
     from ethogram.missions.layout import fsa_shape, layouts
 
     model = runtime.mission.model
-    names = _used_fsas(runtime)
+    names = used_fsas(runtime)
     found = layouts([fsa_shape(model, f) for f in names], aspect=_GRAPH_ASPECT)
     return dict(zip(names, found, strict=True))
 
 
-def _graph_drawing(lay: Any) -> list[tuple[str, str, dict[str, Any]]]:
+def graph_drawing(lay: Any) -> list[tuple[str, str, dict[str, Any]]]:
     """An FSA's layout as static 2D primitives, ``(path under graph/<fsa>, archetype, fields)``:
     the y flip (layouts point y up), the states' boxes (final states doubled), their names, the
     start's dot, the transitions' lines and arrowheads and their guards."""
@@ -42,7 +42,7 @@ def _graph_drawing(lay: Any) -> list[tuple[str, str, dict[str, Any]]]:
             {
                 "centers": [[b.x, b.y] for b in boxes],
                 "half_sizes": [[b.w / 2, b.h / 2] for b in boxes],
-                "colors": _u32(*[0xB8B8B8FF] * len(boxes)),
+                "colors": u32(*[0xB8B8B8FF] * len(boxes)),
                 "radii": [0.8],
             },
         )
@@ -56,7 +56,7 @@ def _graph_drawing(lay: Any) -> list[tuple[str, str, dict[str, Any]]]:
                 {
                     "centers": [[b.x, b.y] for b in finals],
                     "half_sizes": [[b.w / 2 - 3, b.h / 2 - 3] for b in finals],
-                    "colors": _u32(*[0xB8B8B8FF] * len(finals)),
+                    "colors": u32(*[0xB8B8B8FF] * len(finals)),
                     "radii": [0.6],
                 },
             )
@@ -70,7 +70,7 @@ def _graph_drawing(lay: Any) -> list[tuple[str, str, dict[str, Any]]]:
                 "positions": [[b.x, b.y + 13.0] for b in boxes],
                 "labels": [lay.labels[n] for n in names],
                 "radii": [0.01],
-                "colors": _u32(*[_TEXT] * len(boxes)),
+                "colors": u32(*[TEXT] * len(boxes)),
                 "show_labels": True,
             },
         )
@@ -79,7 +79,7 @@ def _graph_drawing(lay: Any) -> list[tuple[str, str, dict[str, Any]]]:
         (
             "/start",
             "Points2D",
-            {"positions": [list(lay.start_at)], "radii": [3.5], "colors": _u32(_TEXT)},
+            {"positions": [list(lay.start_at)], "radii": [3.5], "colors": u32(TEXT)},
         )
     )
     strips, origins, vectors = [], [], []
@@ -106,7 +106,7 @@ def _graph_drawing(lay: Any) -> list[tuple[str, str, dict[str, Any]]]:
             (
                 "/transitions",
                 "LineStrips2D",
-                {"strips": strips, "radii": [0.7], "colors": _u32(*[edge] * len(strips))},
+                {"strips": strips, "radii": [0.7], "colors": u32(*[edge] * len(strips))},
             )
         )
         out.append(
@@ -117,7 +117,7 @@ def _graph_drawing(lay: Any) -> list[tuple[str, str, dict[str, Any]]]:
                     "origins": origins,
                     "vectors": vectors,
                     "radii": [1.4],
-                    "colors": _u32(*[edge] * len(origins)),
+                    "colors": u32(*[edge] * len(origins)),
                 },
             )
         )
@@ -131,7 +131,7 @@ def _graph_drawing(lay: Any) -> list[tuple[str, str, dict[str, Any]]]:
                     "positions": [[e.label_at[0], e.label_at[1] + 13.0] for e in guards],
                     "labels": [e.label for e in guards],
                     "radii": [0.01],
-                    "colors": _u32(*[0xE6C86EFF] * len(guards)),
+                    "colors": u32(*[0xE6C86EFF] * len(guards)),
                     "show_labels": True,
                 },
             )

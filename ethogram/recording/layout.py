@@ -7,10 +7,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ethogram.recording.behaviours import _used_fsas, _used_triggers
-from ethogram.recording.graphs import _layouts
-from ethogram.recording.scene import _legend
-from ethogram.recording.style import _BACKGROUND, _legend_rows, _text_height
+from ethogram.recording.behaviours import used_fsas, used_triggers
+from ethogram.recording.graphs import fsa_layouts
+from ethogram.recording.scene import legend_entries
+from ethogram.recording.style import BACKGROUND, legend_rows, text_height
 
 # rerun.blueprint's names, as plain data: only ethogram.streams imports rerun
 from ethogram.streams import BLUEPRINT as rrb
@@ -38,16 +38,16 @@ class Plan:
     schedules: tuple[str, ...] = ("alpha", "epsilon")
 
 
-def _valued(seat: Any) -> bool:
+def valued(seat: Any) -> bool:
     """Whether a seat's learner keeps a value per state and action (a Q-table)."""
     return seat.learner.learned(seat.agent).values is not None
 
 
 def plan_for(runtime: Any, session: Any = None) -> Plan:
     """The :class:`Plan` of a run's recording (or, with ``session``, a learning session's)."""
-    used = _used_fsas(runtime)
-    triggers = sum(len(_used_triggers(c)) for c in runtime.controllers)
-    lays = _layouts(runtime)
+    used = used_fsas(runtime)
+    triggers = sum(len(used_triggers(c)) for c in runtime.controllers)
+    lays = fsa_layouts(runtime)
     sizes = tuple((lays[f].width, lays[f].height) for f in used)
     if session is None:
         ticks = int(runtime.mission.model.ticks)
@@ -57,7 +57,7 @@ def plan_for(runtime: Any, session: Any = None) -> Plan:
             len(runtime.controllers),
             triggers,
             ticks=ticks,
-            legend=len(_legend(runtime)),
+            legend=len(legend_entries(runtime)),
             graph_sizes=sizes,
         )
     return Plan(
@@ -67,12 +67,12 @@ def plan_for(runtime: Any, session: Any = None) -> Plan:
         triggers,
         learning=True,
         states=tuple(
-            (session.states if _valued(session.seat) else [])
+            (session.states if valued(session.seat) else [])
             if len(session.seats) == 1
             else [
                 f"{st.learner.name}/{st.agent}/{x}"
                 for st in session.seats
-                if _valued(st)
+                if valued(st)
                 for x in st.states
             ]
         ),
@@ -82,7 +82,7 @@ def plan_for(runtime: Any, session: Any = None) -> Plan:
         actions=tuple(session.seat.learner.actions),
         scenarios=int(session.scenarios),
         ticks=int(session.ticks),
-        legend=len(_legend(runtime)),
+        legend=len(legend_entries(runtime)),
         graph_sizes=sizes,
     )
 
@@ -147,7 +147,7 @@ def _run_views(plan: Plan, name: str | None = None) -> Any:
             origin="/graph",
             contents=f"/graph/{f}/**",
             name=f"FSA {f}",
-            background=_BACKGROUND,
+            background=BACKGROUND,
             visual_bounds=_graph_bounds(*size, aspect) if size[0] else None,
         )
         for f, size in zip(plan.fsas, sizes, strict=True)
@@ -163,7 +163,7 @@ def _run_views(plan: Plan, name: str | None = None) -> Any:
         origin="/world",
         name="map (m)",
         visual_bounds=rrb.VisualBounds2D(x_range=[x0, x1], y_range=[y0, y1]),
-        background=_BACKGROUND,
+        background=BACKGROUND,
     )
     return rrb.Horizontal(world, side, column_shares=[1, 1.15], name=name)
 
@@ -183,8 +183,8 @@ def _map_bounds(size: tuple[float, float], legend: int) -> tuple[float, float, f
     """What the map view shows (x from, to, y from, to, in the view's y-down frame): the world,
     its grid's numbers and the legend of ``legend`` entries below it."""
     w, h = size
-    u = _text_height(w, h)
-    below = 2.0 * u + 1.45 * u * _legend_rows(legend) + u
+    u = text_height(w, h)
+    below = 2.0 * u + 1.45 * u * legend_rows(legend) + u
     return -2.6 * u, max(w, 1.05 * w), -0.5 * u, h + below
 
 

@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 
 from ethogram.recording.capture import RunRecorder
-from ethogram.recording.layout import _valued
-from ethogram.recording.style import _PALETTE, _u32
+from ethogram.recording.layout import valued
+from ethogram.recording.style import PALETTE, u32
 from ethogram.streams import Index, Sink
 
 
@@ -92,12 +92,12 @@ class LearningRecorder:
         self.world.static()
         for i, (pre, seat) in enumerate(zip(self._names(), self.session.seats, strict=True)):
             who = f"{pre[:-1]}: " if pre else ""
-            line = _PALETTE[i % len(_PALETTE)] if pre else 0x1F77B4FF
+            line = PALETTE[i % len(PALETTE)] if pre else 0x1F77B4FF
             log(
                 f"learn/reward/{pre}reward",
                 "SeriesPoints",
                 names=[f"{who}each scenario"],
-                colors=_u32(0x9DB9D9B0 if not pre else (line & 0xFFFFFF00) | 0x70),
+                colors=u32(0x9DB9D9B0 if not pre else (line & 0xFFFFFF00) | 0x70),
                 markers=["circle"],
                 marker_sizes=[1.5],
                 static=True,
@@ -106,7 +106,7 @@ class LearningRecorder:
                 f"learn/reward/{pre}smoothed",
                 "SeriesLines",
                 names=[f"{who}running mean of {self.window}"],
-                colors=_u32(line),
+                colors=u32(line),
                 widths=[2.5],
                 static=True,
             )
@@ -114,7 +114,7 @@ class LearningRecorder:
                 f"learn/policy_changes/{pre}changes" if pre else "learn/policy_changes",
                 "SeriesLines",
                 names=[f"{who}policy changes"],
-                colors=_u32(line if pre else 0xD62728FF),
+                colors=u32(line if pre else 0xD62728FF),
                 static=True,
             )
             for j, name in enumerate(seat.learner.learned(seat.agent).schedules):
@@ -122,16 +122,16 @@ class LearningRecorder:
                     f"learn/schedule/{pre}{name}",
                     "SeriesLines",
                     names=[f"{who}{name}"],
-                    colors=_u32(_SCHEDULE_COLOURS.get(name, _PALETTE[(j + 3) % len(_PALETTE)])),
+                    colors=u32(_SCHEDULE_COLOURS.get(name, PALETTE[(j + 3) % len(PALETTE)])),
                     static=True,
                 )
-            for st in seat.states if _valued(seat) else ():
+            for st in seat.states if valued(seat) else ():
                 for j, a in enumerate(seat.learner.actions):
                     log(
                         f"learn/q/{pre}{st}/{a}",
                         "SeriesLines",
                         names=[a],
-                        colors=_u32(_PALETTE[j % len(_PALETTE)]),
+                        colors=u32(PALETTE[j % len(PALETTE)]),
                         static=True,
                     )
         log("learn/q_table", "TextDocument.from_fields", media_type="text/markdown", static=True)

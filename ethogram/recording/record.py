@@ -45,7 +45,7 @@ def open_stream(
     return open_sink(target, process=process)
 
 
-def _recording_id(kind: str, name: str, seed: int) -> str:
+def new_recording_id(kind: str, name: str, seed: int) -> str:
     import uuid
 
     return f"{kind}-{name}-seed{seed}-{uuid.uuid4().hex[:8]}"
@@ -68,7 +68,7 @@ def record_run(
     once the viewer's URLs answer), before the run starts. The sink stays open when serving
     (close it)."""
     sink = open_stream(
-        _recording_id("run", runtime.mission.name, runtime.seed),
+        new_recording_id("run", runtime.mission.name, runtime.seed),
         path,
         blueprint_=partial(blueprint, plan_for(runtime)),
         view=view,
@@ -111,7 +111,7 @@ def record_session(
     """Run a learning session, recorded (curves per scenario, chosen replays); ``on_ready`` and
     the open sink when serving as for :func:`record_run`."""
     sink = open_stream(
-        _recording_id("learn", session.mission.name, session.seed),
+        new_recording_id("learn", session.mission.name, session.seed),
         path,
         blueprint_=partial(blueprint, plan_for(session.runtime, session)),
         view=view,

@@ -1,6 +1,6 @@
 """What a run recorder captures, as it hands it over: per agent its buffered rows
-(:class:`_AgentBuffer`), and a batch of them with what is fixed for the recording
-(:class:`_RunBatch`, :class:`_Styles`). Plain data: it pickles to the writer process."""
+(:class:`AgentBuffer`), and a batch of them with what is fixed for the recording
+(:class:`RunBatch`, :class:`Styles`). Plain data: it pickles to the writer process."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ Floats = list[float] | np.ndarray
 
 
 @dataclass
-class _AgentBuffer:
+class AgentBuffer:
     """One agent's buffered columns: dense per tick, or sparse (on change) where noted."""
 
     # Dense rows are flat lists of numbers: no object per row for the garbage collector to scan.
@@ -54,7 +54,7 @@ class _AgentBuffer:
     def trail_row(self, tick: int) -> None:
         self.trail += (tick, len(self.paths) - 1, len(self.paths[-1]) >> 1)
 
-    def take(self) -> _AgentBuffer:
+    def take(self) -> AgentBuffer:
         """The rows so far, for a batch, the dense ones as arrays (they pickle as one block, and
         ``np.fromiter`` converts a list 2.7 times faster than ``np.array``, measured); this
         buffer starts afresh (see :meth:`clear`)."""
@@ -85,7 +85,7 @@ class _AgentBuffer:
         self.sampled = 0
 
 
-#: Numbers in a dense row (see :attr:`_AgentBuffer.rows`).
+#: Numbers in a dense row (see :attr:`AgentBuffer.rows`).
 ROW = 7
 #: A final row with a position and no command (the end of a run: the command stays).
 ONLY_POSITION = 0
@@ -94,24 +94,24 @@ ONLY_COMMAND = 1
 
 
 @dataclass(frozen=True)
-class _RunBatch:
+class RunBatch:
     """What a :class:`RunRecorder` captured since its last flush, as it captured it."""
 
     dt: float  # s per tick
     spans: list[tuple[int, int | None]]  # the runs: (first tick, scenario)
-    agents: list[tuple[str, float, _AgentBuffer]]  # (name, max speed, rows)
+    agents: list[tuple[str, float, AgentBuffer]]  # (name, max speed, rows)
     states: dict[str, tuple[list[int], list[str]]]  # per agent: (ticks, top-level states)
     triggers: list[tuple[str, list[int], list[bool | None]]]  # ("agent/TRIGGER", ticks, values)
     log: tuple[list[int], list[str], list[str]]  # ticks, texts, levels
     objects: tuple[list[int], list[int], list[float]]  # ticks, how many, x, y of each
-    styles: _Styles  # how the columns are drawn
+    styles: Styles  # how the columns are drawn
     headings: list[float]  # per agent, its heading (rad) before the first row
     states_before: list[str | None]  # per agent, its state before the first state row
     replays: list[tuple[int, int]]  # the replays begun in the batch: (first tick, scenario)
 
 
 @dataclass(frozen=True)
-class _Styles:
+class Styles:
     """How a recorder's columns are drawn, fixed for the recording (it goes with each batch):
     the world's size (m), each agent's colour (0xRRGGBBAA), sensor range if it is drawn cut to
     the map (else 0) and start heading (rad), a colour per schema, which FSA runs each agent

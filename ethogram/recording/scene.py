@@ -8,35 +8,35 @@ from typing import Any
 
 import numpy as np
 
-from ethogram.recording.behaviours import _assemblages
+from ethogram.recording.behaviours import assemblages_under
 from ethogram.recording.style import (
-    _AIM,
-    _CENTRED,
-    _CHAR,
-    _DIM,
-    _FIELD,
-    _GRID,
-    _LEGEND_COLUMNS,
-    _OBSTACLE,
-    _PLACE,
-    _ROAD,
-    _SCHEMA_PALETTE,
-    _TEXT,
-    _WALL,
+    AIM,
     ARROW_SECONDS,
+    CENTRED,
+    CHAR,
+    DIM,
+    FIELD,
+    GRID,
+    LEGEND_COLUMNS,
+    OBSTACLE,
+    PLACE,
+    ROAD,
+    SCHEMA_PALETTE,
+    TEXT,
+    WALL,
     Log,
-    _circle,
-    _colors,
-    _legend_rows,
-    _nice_step,
-    _text_height,
-    _u32,
+    circle_points,
+    legend_rows,
+    nice_step,
+    palette_colors,
+    text_height,
+    u32,
 )
 
 
-def _log_grid(log: Log, w: float, h: float) -> None:
+def log_grid(log: Log, w: float, h: float) -> None:
     """A faint metre grid over the map, numbered along its bottom and left edges."""
-    step = _nice_step(max(w, h))
+    step = nice_step(max(w, h))
     xs = np.arange(0.0, w + 1e-9, step)
     ys = np.arange(0.0, h + 1e-9, step)
     lines = [[[x, 0.0], [x, h]] for x in xs] + [[[0.0, y], [w, y]] for y in ys]
@@ -45,10 +45,10 @@ def _log_grid(log: Log, w: float, h: float) -> None:
         "LineStrips2D",
         strips=lines,
         radii=[0.0008 * max(w, h)],
-        colors=_u32(_GRID),
+        colors=u32(GRID),
         static=True,
     )
-    u = _text_height(w, h)
+    u = text_height(w, h)
 
     def num(v: float, last: bool) -> str:
         text = f"{v:g}"
@@ -56,20 +56,20 @@ def _log_grid(log: Log, w: float, h: float) -> None:
 
     labels = [num(x, k == len(xs) - 1) for k, x in enumerate(xs)]
     labels += [num(y, k == len(ys) - 1) for k, y in enumerate(ys)]
-    positions = [[x, -0.25 * u] for x in xs] + [[-1.6 * u, y + _CENTRED * u] for y in ys]
+    positions = [[x, -0.25 * u] for x in xs] + [[-1.6 * u, y + CENTRED * u] for y in ys]
     log(
         "world/map/grid/numbers",
         "Points2D",
         positions=positions,
         labels=labels,
         radii=[0.001],
-        colors=_u32(*[_DIM] * len(labels)),
+        colors=u32(*[DIM] * len(labels)),
         show_labels=True,
         static=True,
     )
 
 
-def _log_geometry(log: Log, world: Any) -> None:
+def log_geometry(log: Log, world: Any) -> None:
     """The world's bounds, obstacles, walls, obstacle fields, roads, places and the style of its
     free objects."""
     from ethogram.sim.obstacles import Disc, Polygon, Segment
@@ -80,7 +80,7 @@ def _log_geometry(log: Log, world: Any) -> None:
         "world/map/bounds",
         "LineStrips2D",
         strips=[[[0, 0], [w, 0], [w, h], [0, h], [0, 0]]],
-        colors=_u32(0x808080FF),
+        colors=u32(0x808080FF),
         radii=[0.002 * e],
         static=True,
     )
@@ -91,7 +91,7 @@ def _log_geometry(log: Log, world: Any) -> None:
             "Points2D",
             positions=[[d.x, d.y] for d in discs],
             radii=[d.r for d in discs],
-            colors=_u32(*[_OBSTACLE] * len(discs)),
+            colors=u32(*[OBSTACLE] * len(discs)),
             static=True,
         )
     polys = [o for o in world.statics if isinstance(o, Polygon)]
@@ -100,7 +100,7 @@ def _log_geometry(log: Log, world: Any) -> None:
             "world/map/obstacles/polygons",
             "LineStrips2D",
             strips=[[*p.ring, p.ring[0]] for p in polys],
-            colors=_u32(*[_OBSTACLE] * len(polys)),
+            colors=u32(*[OBSTACLE] * len(polys)),
             radii=[0.15],
             static=True,
         )
@@ -111,7 +111,7 @@ def _log_geometry(log: Log, world: Any) -> None:
             "LineStrips2D",
             strips=[[s.a, s.b] for s in walls],
             radii=[s.radius for s in walls],
-            colors=_u32(*[_WALL] * len(walls)),
+            colors=u32(*[WALL] * len(walls)),
             static=True,
         )
     for f in world.spec.fields:
@@ -121,7 +121,7 @@ def _log_geometry(log: Log, world: Any) -> None:
             "Boxes2D",
             mins=[[x0, y0]],
             sizes=[[x1 - x0, y1 - y0]],
-            colors=_u32(_FIELD),
+            colors=u32(FIELD),
             labels=[f"{f.name}: {f.coverage:.0%} coverage"],
             static=True,
         )
@@ -131,7 +131,7 @@ def _log_geometry(log: Log, world: Any) -> None:
             "LineStrips2D",
             strips=[list(r.points)],
             radii=[r.width / 2],
-            colors=_u32(_ROAD),
+            colors=u32(ROAD),
             labels=[r.name],
             static=True,
         )
@@ -142,7 +142,7 @@ def _log_geometry(log: Log, world: Any) -> None:
             positions=[p for _, p in world.spec.places],
             labels=[n for n, _ in world.spec.places],
             radii=[max(0.25, 0.005 * e)],
-            colors=_u32(*[_PLACE] * len(world.spec.places)),
+            colors=u32(*[PLACE] * len(world.spec.places)),
             show_labels=True,
             static=True,
         )
@@ -151,28 +151,28 @@ def _log_geometry(log: Log, world: Any) -> None:
             "world/map/objects",
             "Points2D.from_fields",
             radii=[0.3],
-            colors=_u32(0xE8A317FF),
+            colors=u32(0xE8A317FF),
             static=True,
         )
 
 
 def _legend_columns(entries: Sequence[tuple[str, str, int]], u: float) -> list[float]:
     """Where each of the legend's columns starts (x, m): each as wide as its longest text."""
-    rows = _legend_rows(len(entries))
+    rows = legend_rows(len(entries))
     x, out = 0.5 * u, []
-    for c in range(_LEGEND_COLUMNS):
+    for c in range(LEGEND_COLUMNS):
         texts = [t for _, t, _ in entries[c * rows : (c + 1) * rows]]
         out.append(x)
-        x += (max((len(t) for t in texts), default=0) * _CHAR + 3.2) * u
+        x += (max((len(t) for t in texts), default=0) * CHAR + 3.2) * u
     return out
 
 
-def _log_legend(log: Log, entries: Sequence[tuple[str, str, int]], w: float, h: float) -> None:
+def log_legend(log: Log, entries: Sequence[tuple[str, str, int]], w: float, h: float) -> None:
     """The map's legend, below it in columns: per entry a symbol (``disc``, ``dot``,
     ``arrow``, ``line``, ``ring``, ``tick``) in its colour and a text."""
-    u = _text_height(w, h)
+    u = text_height(w, h)
     size = 0.6 * u
-    rows = _legend_rows(len(entries))
+    rows = legend_rows(len(entries))
     starts = _legend_columns(entries, u)
     marks, arrows, lines, texts = [], [], [], []
     for k, (symbol, text, color) in enumerate(entries):
@@ -184,11 +184,11 @@ def _log_legend(log: Log, entries: Sequence[tuple[str, str, int]], w: float, h: 
         elif symbol == "arrow":
             arrows.append(((x - size, y), color))
         elif symbol == "ring":
-            lines.append((_circle(size / 1.2, 24) + np.array([x, y]), color))
+            lines.append((circle_points(size / 1.2, 24) + np.array([x, y]), color))
         else:  # a line, a heading's tick
             lines.append((np.array([[x - size, y], [x + size, y]]), color))
         # a label hangs below its point: this one's centre is level with the symbol
-        texts.append(((x + 2.2 * size + _CHAR * u * len(text) / 2, y + _CENTRED * u), text))
+        texts.append(((x + 2.2 * size + CHAR * u * len(text) / 2, y + CENTRED * u), text))
     base = "world/map/legend"
     if marks:
         log(
@@ -196,7 +196,7 @@ def _log_legend(log: Log, entries: Sequence[tuple[str, str, int]], w: float, h: 
             "Points2D",
             positions=[p for p, _, _ in marks],
             radii=[r for _, r, _ in marks],
-            colors=_u32(*[c for _, _, c in marks]),
+            colors=u32(*[c for _, _, c in marks]),
             static=True,
         )
     if arrows:
@@ -206,7 +206,7 @@ def _log_legend(log: Log, entries: Sequence[tuple[str, str, int]], w: float, h: 
             origins=[p for p, _ in arrows],
             vectors=[[2 * size, 0.0]] * len(arrows),
             radii=[0.12 * size],
-            colors=_u32(*[c for _, c in arrows]),
+            colors=u32(*[c for _, c in arrows]),
             static=True,
         )
     if lines:
@@ -215,7 +215,7 @@ def _log_legend(log: Log, entries: Sequence[tuple[str, str, int]], w: float, h: 
             "LineStrips2D",
             strips=[p for p, _ in lines],
             radii=[0.1 * size],
-            colors=_u32(*[c for _, c in lines]),
+            colors=u32(*[c for _, c in lines]),
             static=True,
         )
     log(
@@ -224,42 +224,42 @@ def _log_legend(log: Log, entries: Sequence[tuple[str, str, int]], w: float, h: 
         positions=[p for p, _ in texts],
         labels=[t for _, t in texts],
         radii=[0.001],
-        colors=_u32(*[_TEXT] * len(texts)),
+        colors=u32(*[TEXT] * len(texts)),
         show_labels=True,
         static=True,
     )
 
 
-def _schema_colors(runtime: Any) -> dict[str, int]:
+def schema_palette(runtime: Any) -> dict[str, int]:
     """A colour per motor schema the agents' assemblages hold, in name order."""
     members = sorted(
-        {n for c in runtime.controllers for a in _assemblages(c.behaviour) for n in a.labels}
+        {n for c in runtime.controllers for a in assemblages_under(c.behaviour) for n in a.labels}
     )
-    return {n: _SCHEMA_PALETTE[i % len(_SCHEMA_PALETTE)] for i, n in enumerate(members)}
+    return {n: SCHEMA_PALETTE[i % len(SCHEMA_PALETTE)] for i, n in enumerate(members)}
 
 
-def _legend(runtime: Any) -> list[tuple[str, str, int]]:
+def legend_entries(runtime: Any) -> list[tuple[str, str, int]]:
     """The map's legend: (symbol, text, colour) per entry, for what the map shows."""
     from ethogram.missions.fsa import FSA
 
     world = runtime.world
-    colors = _colors(len(world.agents))
+    colors = palette_colors(len(world.agents))
     out = []
     for i, (ag, c) in enumerate(zip(world.agents, runtime.controllers, strict=True)):
         kind = f"FSA {c.behaviour.name}" if isinstance(c.behaviour, FSA) else "learner"
         out.append(("disc", f"{ag.name} ({kind})", int(colors[i])))
-    out.append(("arrow", f"command ({ARROW_SECONDS:g} s of travel)", _TEXT))
-    out += [("arrow", name, col) for name, col in _schema_colors(runtime).items() if name != "stop"]
+    out.append(("arrow", f"command ({ARROW_SECONDS:g} s of travel)", TEXT))
+    out += [("arrow", name, col) for name, col in schema_palette(runtime).items() if name != "stop"]
     out.append(("tick", "heading", 0xFFFFFFD0))
-    if any(a.aims for c in runtime.controllers for a in _assemblages(c.behaviour)):
-        out.append(("dot", "aim point", _AIM))
+    if any(a.aims for c in runtime.controllers for a in assemblages_under(c.behaviour)):
+        out.append(("dot", "aim point", AIM))
     if any(ag.spec.sensor is not None for ag in world.agents):
         out.append(("ring", "sensor range", 0xA0A0A0FF))
     out.append(("line", "trail (faint: older)", 0xA0A0A0FF))
     if world.statics:
-        out.append(("disc", "obstacle", _OBSTACLE))
+        out.append(("disc", "obstacle", OBSTACLE))
     if world.spec.places:
-        out.append(("dot", "place", _PLACE))
+        out.append(("dot", "place", PLACE))
     if world.objects:
         out.append(("dot", "object", 0xE8A317FF))
     return out

@@ -9,17 +9,17 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from ethogram.recording.record import _recording_id, open_stream
+from ethogram.recording.record import new_recording_id, open_stream
 from ethogram.recording.style import (
-    _BACKGROUND,
-    _CENTRED,
-    _CHAR,
-    _DIM,
-    _PALETTE,
-    _TEXT,
+    BACKGROUND,
+    CENTRED,
+    CHAR,
+    DIM,
+    PALETTE,
+    TEXT,
     Log,
-    _nice_step,
-    _u32,
+    nice_step,
+    u32,
 )
 
 # rerun.blueprint's names, as plain data: only ethogram.streams imports rerun
@@ -41,7 +41,7 @@ def _study_blueprint(series: int = 1) -> Any:
             contents=f"/study/{name}/**",
             name=title,
             visual_bounds=bounds,
-            background=_BACKGROUND,
+            background=BACKGROUND,
         )
 
     charts = rrb.Horizontal(
@@ -88,7 +88,7 @@ def _chart(
     def cy(y: float) -> float:
         return _CHART_H * max(0.0, min(y, y_max)) / y_max
 
-    step = _nice_step(y_max) if y_max > 0 else 1.0
+    step = nice_step(y_max) if y_max > 0 else 1.0
     y_ticks = [k * step for k in range(int(y_max / step + 1e-9) + 1)]
     grid = [[[0, cy(y)], [_CHART_W, cy(y)]] for y in y_ticks[1:]]
     log(
@@ -96,7 +96,7 @@ def _chart(
         "LineStrips2D",
         strips=grid,
         radii=[0.08],
-        colors=_u32(0xFFFFFF18),
+        colors=u32(0xFFFFFF18),
         static=True,
     )
     frame = [[0, 0], [_CHART_W, 0], [_CHART_W, _CHART_H], [0, _CHART_H], [0, 0]]
@@ -105,12 +105,12 @@ def _chart(
         "LineStrips2D",
         strips=[frame],
         radii=[0.15],
-        colors=_u32(0x909090FF),
+        colors=u32(0x909090FF),
         static=True,
     )
     text_h = 2.4  # a label's height in chart units, as the chart first opens
     numbers = [([cx(x), -0.6], t) for x, t in x_ticks]
-    numbers += [([-4.0, cy(y) + _CENTRED * text_h], f"{y:g}") for y in y_ticks]
+    numbers += [([-4.0, cy(y) + CENTRED * text_h], f"{y:g}") for y in y_ticks]
     titles = [
         ([_CHART_W / 2, -0.6 - 1.3 * text_h], x_title),
         ([_CHART_W / 2, _CHART_H + 3.6 * text_h], f"↑ {y_title}"),
@@ -121,7 +121,7 @@ def _chart(
         positions=[p for p, _ in numbers + titles],
         labels=[t for _, t in numbers + titles],
         radii=[0.01],
-        colors=_u32(*([_DIM] * len(numbers) + [_TEXT] * len(titles))),
+        colors=u32(*([DIM] * len(numbers) + [TEXT] * len(titles))),
         show_labels=True,
         static=True,
     )
@@ -137,7 +137,7 @@ def _chart(
                 "LineStrips2D",
                 strips=[pts],
                 radii=[width],
-                colors=_u32(color),
+                colors=u32(color),
                 static=True,
             )
         log(
@@ -145,7 +145,7 @@ def _chart(
             "Points2D",
             positions=pts,
             radii=[0.6 if s.light else 0.9],
-            colors=_u32(*[color] * len(pts)),
+            colors=u32(*[color] * len(pts)),
             static=True,
         )
         if not s.light:
@@ -158,18 +158,18 @@ def _chart(
                 "LineStrips2D",
                 strips=bars,
                 radii=[0.15],
-                colors=_u32(*[color] * len(bars)),
+                colors=u32(*[color] * len(bars)),
                 static=True,
             )
         if s.notes:
-            at = [[cx(x), cy(m + sd) + 1.0 + _CENTRED * text_h] for x, m, sd in s.points]
+            at = [[cx(x), cy(m + sd) + 1.0 + CENTRED * text_h] for x, m, sd in s.points]
             log(
                 f"{path}/notes",
                 "Points2D",
                 positions=at,
                 labels=s.notes,
                 radii=[0.01],
-                colors=_u32(*[color] * len(at)),
+                colors=u32(*[color] * len(at)),
                 show_labels=True,
                 static=True,
             )
@@ -179,16 +179,16 @@ def _chart(
             "LineStrips2D",
             strips=[[[2, y], [6, y]]],
             radii=[width],
-            colors=_u32(color),
+            colors=u32(color),
             static=True,
         )
         log(
             f"{path}/legend/text",
             "Points2D",
-            positions=[[8 + _CHAR * text_h * len(s.name) / 2, y + _CENTRED * text_h]],
+            positions=[[8 + CHAR * text_h * len(s.name) / 2, y + CENTRED * text_h]],
             labels=[s.name],
             radii=[0.01],
-            colors=_u32(_TEXT),
+            colors=u32(TEXT),
             show_labels=True,
             static=True,
         )
@@ -223,7 +223,7 @@ def record_study(res: Any, path: Path) -> Path:
     for c in res.summary:
         groups.setdefault(tuple(c.values[k] for k in others), []).append(c)
     sink = open_stream(
-        _recording_id("experiment", res.mission, res.seed),
+        new_recording_id("experiment", res.mission, res.seed),
         path,
         blueprint_=partial(_study_blueprint, 2 * len(groups)),
         name=f"experiment {res.mission} (seed {res.seed})",
@@ -237,7 +237,7 @@ def record_study(res: Any, path: Path) -> Path:
         cells = sorted(cells, key=x_of)
         name = ", ".join(f"{o.rsplit('.', 1)[-1]} {v}" for o, v in zip(others, group, strict=True))
         pre = f"{name}: " if name else ""
-        color = _PALETTE[k % len(_PALETTE)]
+        color = PALETTE[k % len(PALETTE)]
         done = [c for c in cells if c.censored_mean is not None]
         convergence.append(
             _Series(

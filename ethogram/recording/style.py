@@ -11,7 +11,7 @@ import numpy as np
 ARROW_SECONDS = 3.0
 
 # 0xRRGGBBAA colours
-_PALETTE = [
+PALETTE = [
     0x1F77B4FF,
     0xD62728FF,
     0x2CA02CFF,
@@ -23,7 +23,7 @@ _PALETTE = [
 ]
 #: The schema vectors' colours, one per schema of the mission (in name order): lighter than
 #: the agents' own, which the command arrow and the body use.
-_SCHEMA_PALETTE = [
+SCHEMA_PALETTE = [
     0x8FD18FFF,
     0xFFB04CFF,
     0xC39BD3FF,
@@ -33,44 +33,44 @@ _SCHEMA_PALETTE = [
     0xB0B0B0FF,
     0xB5CF6BFF,
 ]
-_OBSTACLE = 0x6E6E6EFF
-_WALL = 0x404040FF
-_ROAD = 0xC8B48CFF
-_FIELD = 0xA0A0A080
-_TRUE = 0x2CA02CFF
-_FALSE = 0x505050FF
-_TEXT = 0xD8D8D8FF  # labels on the dark background
-_DIM = 0x9A9A9AFF  # the grid's numbers, guards
-_GRID = 0xFFFFFF14
-_PLACE = 0xE0E0E0FF
-_AIM = 0xFF00FFFF
+OBSTACLE = 0x6E6E6EFF
+WALL = 0x404040FF
+ROAD = 0xC8B48CFF
+FIELD = 0xA0A0A080
+TRUE = 0x2CA02CFF
+FALSE = 0x505050FF
+TEXT = 0xD8D8D8FF  # labels on the dark background
+DIM = 0x9A9A9AFF  # the grid's numbers, guards
+GRID = 0xFFFFFF14
+PLACE = 0xE0E0E0FF
+AIM = 0xFF00FFFF
 #: A sensor range at least this share of the map's smaller side is drawn cut to the map, every
 #: few ticks as the agent moves; a smaller one is drawn whole, once.
-_BIG_SENSOR = 0.25
+BIG_SENSOR = 0.25
 
 
-def _circle(r: float, n: int = 48) -> np.ndarray:
+def circle_points(r: float, n: int = 48) -> np.ndarray:
     a = np.linspace(0.0, 2.0 * math.pi, n + 1)
     return np.c_[r * np.cos(a), r * np.sin(a)]
 
 
-def _u32(*colors: int) -> np.ndarray:
+def u32(*colors: int) -> np.ndarray:
     """Colours as 0xRRGGBBAA in a uint32 array (a plain list of ints is ambiguous to rerun)."""
     return np.array(colors, dtype=np.uint32)
 
 
-def _colors(n: int) -> np.ndarray:
-    return np.array([_PALETTE[i % len(_PALETTE)] for i in range(n)], dtype=np.uint32)
+def palette_colors(n: int) -> np.ndarray:
+    return np.array([PALETTE[i % len(PALETTE)] for i in range(n)], dtype=np.uint32)
 
 
 #: The 2D views' background (0xRRGGBB), the viewer's own dark grey.
-_BACKGROUND = [18, 18, 18]
+BACKGROUND = [18, 18, 18]
 
 #: A logging function: ``log(path, archetype, static=..., **fields)`` (see Sink.log).
 Log = Callable[..., None]
 
 
-def _text_height(w: float, h: float) -> float:
+def text_height(w: float, h: float) -> float:
     """About how tall a label is on the map, in metres, as the map view first opens."""
     return max(w, h) / 42
 
@@ -78,10 +78,10 @@ def _text_height(w: float, h: float) -> float:
 #: The viewer hangs a label below its point (5 points, then the text, about 16 points high):
 #: a point this many label heights above where a label's centre should be, and a character's
 #: width in label heights.
-_CENTRED, _CHAR = 0.95, 0.42
+CENTRED, CHAR = 0.95, 0.42
 
 
-def _label_offset(i: int, radius: float, u: float) -> float:
+def label_offset(i: int, radius: float, u: float) -> float:
     """Where agent ``i``'s label hangs (y, m, from its centre; the viewer draws a label below
     its point): the even agents' above their disc, the odd ones' below, further out by pairs,
     so the labels of agents side by side do not cover each other or the agents."""
@@ -89,7 +89,7 @@ def _label_offset(i: int, radius: float, u: float) -> float:
     return radius + 1.8 * u + ring if i % 2 == 0 else -(radius + 0.25 * u + ring)
 
 
-def _nice_step(extent: float) -> float:
+def nice_step(extent: float) -> float:
     """A grid step of 1, 2 or 5 times a power of ten giving 4 to 10 lines over ``extent``."""
     for power in range(-2, 6):
         for m in (1, 2, 5):
@@ -99,10 +99,10 @@ def _nice_step(extent: float) -> float:
     return extent
 
 
-def _legend_rows(n: int) -> int:
+def legend_rows(n: int) -> int:
     """How many rows the map's legend of ``n`` entries takes (in three columns)."""
-    return -(-n // _LEGEND_COLUMNS)
+    return -(-n // LEGEND_COLUMNS)
 
 
 #: The legend's columns.
-_LEGEND_COLUMNS = 3
+LEGEND_COLUMNS = 3
