@@ -7,14 +7,14 @@ are dropped when the assemblage is built, so they cost nothing per tick.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Annotated, Any
 
 from ethogram.assemblages.base import SchemaFn, Vector
 from ethogram.sim.params import Distance, Flag, Params, Ref, param
 from ethogram.sim.percept import Percept
 
-__all__ = ["Assemblage", "Effects", "effect_requests"]
+__all__ = ["Assemblage", "Effects", "effect_requests", "weighted_sum"]
 
 
 class Effects(Params):
@@ -58,7 +58,7 @@ class Assemblage:
     ``(effect, params)`` made when the assemblage starts (see :meth:`enter`).
     """
 
-    __slots__ = ("_pairs", "aims", "effects", "gains", "labels", "name", "record")
+    __slots__ = ("_pairs", "_record", "act", "aims", "effects", "gains", "labels", "name")
 
     def __init__(
         self,
@@ -76,36 +76,44 @@ class Assemblage:
             (label, fn.marker) for label, fn, _ in kept if getattr(fn, "marker", None) is not None
         )
         self.effects = tuple(effects)
-        #: While a recording follows the agent: the list :meth:`act` appends each member's
-        #: vector to, every tick it runs, as the schema returned it (``x0, y0, x1, y1, ...``,
-        #: before the :attr:`gains`; floats only, so the recorder buffers them without creating
-        #: objects and nothing is evaluated twice). ``None`` otherwise.
-        self.record: list[float] | None = None
+        #: ``act(p)``: the summed vector ``sum_i g_i V_i(p)`` (unitless: 1 is full speed), the
+        #: members called in order and their weighted vectors added in order, from 0.
+        self.act: Callable[[Percept], Vector] = weighted_sum(self._pairs)
+        self._record: list[float] | None = None
+
+    @property
+    def record(self) -> list[float] | None:
+        """While a recording follows the agent: the list :attr:`act` appends each member's
+        vector to, every tick it runs, as the schema returned it (``x0, y0, x1, y1, ...``,
+        before the :attr:`gains`; floats only, so the recorder buffers them without creating
+        objects and nothing is evaluated twice). ``None`` otherwise."""
+        return self._record
+
+    @record.setter
+    def record(self, record: list[float] | None) -> None:
+        self._record = record
+        self.act = weighted_sum(self._pairs) if record is None else self._act_recorded
+
+    def _act_recorded(self, p: Percept) -> Vector:
+        """:attr:`act`, each member's vector appended to :attr:`record` as well."""
+        vx = vy = 0.0
+        record = self._record
+        assert record is not None
+        for fn, g in self._pairs:
+            v = fn(p)
+            record += v
+            x, y = v
+            vx += g * x
+            vy += g * y
+        return (vx, vy)
 
     def enter(self, p: Percept) -> None:
         """Start running: request this assemblage's effects from the world."""
         for effect, params in self.effects:
             p.request(effect, **params)
 
-    def act(self, p: Percept) -> Vector:
-        """The summed vector ``sum_i g_i V_i(p)`` (unitless: 1 is full speed)."""
-        vx = vy = 0.0
-        record = self.record
-        if record is not None:
-            for fn, g in self._pairs:
-                v = fn(p)
-                record += v
-                x, y = v
-                vx += g * x
-                vy += g * y
-            return (vx, vy)
-        for fn, g in self._pairs:
-            x, y = fn(p)
-            vx += g * x
-            vy += g * y
-        return (vx, vy)
-
-    __call__ = act
+    def __call__(self, p: Percept) -> Vector:
+        return self.act(p)
 
     def components(self, p: Percept) -> list[tuple[str, float, float]]:
         """Each member's weighted vector ``(label, x, y)``, for inspection and recordings."""
@@ -138,3 +146,63 @@ class Assemblage:
 
     def __repr__(self) -> str:
         return f"Assemblage({self.name!r}, members={list(self.labels)})"
+
+
+def weighted_sum(pairs: Sequence[tuple[SchemaFn, float]]) -> Callable[[Percept], Vector]:
+    """``p -> sum_i g_i V_i(p)`` over ``(V_i, g_i)`` pairs: the members called in order, each
+    weighted vector added in order to a sum that starts at 0 (so the floats come out as the
+    loop ``vx += g * x`` gives them). Up to four members the calls are written out: the tick
+    runs this for every agent, and the loop's own steps cost as much as a small schema."""
+    n = len(pairs)
+    if n == 1:
+        ((f0, g0),) = pairs
+
+        def sum1(p: Percept) -> Vector:
+            x0, y0 = f0(p)
+            return (0.0 + g0 * x0, 0.0 + g0 * y0)
+
+        return sum1
+    if n == 2:
+        (f0, g0), (f1, g1) = pairs
+
+        def sum2(p: Percept) -> Vector:
+            x0, y0 = f0(p)
+            x1, y1 = f1(p)
+            return (0.0 + g0 * x0 + g1 * x1, 0.0 + g0 * y0 + g1 * y1)
+
+        return sum2
+    if n == 3:
+        (f0, g0), (f1, g1), (f2, g2) = pairs
+
+        def sum3(p: Percept) -> Vector:
+            x0, y0 = f0(p)
+            x1, y1 = f1(p)
+            x2, y2 = f2(p)
+            return (0.0 + g0 * x0 + g1 * x1 + g2 * x2, 0.0 + g0 * y0 + g1 * y1 + g2 * y2)
+
+        return sum3
+    if n == 4:
+        (f0, g0), (f1, g1), (f2, g2), (f3, g3) = pairs
+
+        def sum4(p: Percept) -> Vector:
+            x0, y0 = f0(p)
+            x1, y1 = f1(p)
+            x2, y2 = f2(p)
+            x3, y3 = f3(p)
+            return (
+                0.0 + g0 * x0 + g1 * x1 + g2 * x2 + g3 * x3,
+                0.0 + g0 * y0 + g1 * y1 + g2 * y2 + g3 * y3,
+            )
+
+        return sum4
+    members = tuple(pairs)
+
+    def sum_n(p: Percept) -> Vector:
+        vx = vy = 0.0
+        for fn, g in members:
+            x, y = fn(p)
+            vx += g * x
+            vy += g * y
+        return (vx, vy)
+
+    return sum_n

@@ -269,14 +269,16 @@ def noise(pr: NoiseParams, ctx: BuildContext) -> SchemaFn:
     """
     per = pr.persistence
     salt = ctx.salt
-    held = [-1, -1, 0.0, 0.0]  # (noise key, block, ux, uy): a cache of a pure function
+    # The vector of the last call's block and noise key: a cache of a pure function.
+    key, block, vec = -1, -1, ZERO
 
     def f(p: Percept) -> Vector:
+        nonlocal key, block, vec
         b = p.tick // per
-        if b != held[1] or p.noise_key != held[0]:
+        if b != block or p.noise_key != key:
             a = _TWO_PI * rng.uniform(p.noise_key ^ salt, b)
-            held[0], held[1], held[2], held[3] = p.noise_key, b, math.cos(a), math.sin(a)
-        return (held[2], held[3])
+            key, block, vec = p.noise_key, b, (math.cos(a), math.sin(a))
+        return vec
 
     return f
 
@@ -450,6 +452,36 @@ class FreeSpaceParams(Params):
     probe: Length = param(3.0, "how far ahead of its surface the agent looks", unit="m")
 
 
+#: The free-space probe's sectors: how many, and how wide (rad).
+_SECTORS = 12
+_SECTOR = _TWO_PI / _SECTORS
+
+
+def _arc(lo: int, hi: int) -> int:
+    """The sectors from ``lo`` up to ``hi``, wrapping past the last, as a bit mask."""
+    mask, i = 0, lo
+    while True:
+        mask |= 1 << i
+        if i == hi:
+            return mask
+        i = (i + 1) % _SECTORS
+
+
+def _first_clear(mask: int) -> tuple[float, float] | None:
+    """For the blocked sectors ``mask``: the clear sector nearest to straight ahead (searching
+    0, 1, -1, 2, -2, ... 6) as its angle from the heading (rad) and its magnitude, or ``None``."""
+    for i in (0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6):
+        if not mask >> (i % _SECTORS) & 1:
+            return (i * _SECTOR, 1.0 - abs(i) / 6.0)
+    return None
+
+
+#: ``_arc(lo, hi)`` at ``lo * 12 + hi``, and ``_first_clear`` of every mask: tables, so the
+#: schema's tick is a few lookups.
+_ARCS = tuple(_arc(lo, hi) for lo in range(_SECTORS) for hi in range(_SECTORS))
+_FIRST_CLEAR = tuple(_first_clear(m) for m in range(1 << _SECTORS))
+
+
 @motor_schema("move_to_free_space", FreeSpaceParams, reach=lambda pr: pr.probe)
 def move_to_free_space(pr: FreeSpaceParams, ctx: BuildContext) -> SchemaFn:
     """Toward the clear 30-degree sector nearest to straight ahead (MissionLab's probe).
@@ -461,36 +493,30 @@ def move_to_free_space(pr: FreeSpaceParams, ctx: BuildContext) -> SchemaFn:
     all are blocked). Sector indices wrap, so the anchor's "sector 12" bug cannot happen.
     """
     probe = pr.probe
-    width = _TWO_PI / 12
+    width = _SECTOR
     half_width = width / 2
-    atan2, asin = math.atan2, math.asin
+    atan2, asin, cos, sin = math.atan2, math.asin, math.cos, math.sin
+    arcs, first_clear = _ARCS, _FIRST_CLEAR
 
     def f(p: Percept) -> Vector:
         px, py, rad, h = p.x, p.y, p.radius, p.heading
-        blocked: list[bool] | None = None
+        blocked = 0  # a bit per sector
         for qx, qy, d in p.obstacles():
             if d - rad > probe or d < EPS:
                 continue
             rel = (atan2(qy - py, qx - px) - h) % _TWO_PI
             half = asin(min(1.0, rad / d))
-            lo = int(((rel - half + half_width) % _TWO_PI) // width)
-            hi = int(((rel + half + half_width) % _TWO_PI) // width)
-            if blocked is None:
-                blocked = [False] * 12
-            i = lo
-            while True:
-                blocked[i % 12] = True
-                if i % 12 == hi:
-                    break
-                i += 1
-        if blocked is None:
-            return (math.cos(h), math.sin(h))
-        for i in (0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6):
-            if not blocked[i % 12]:
-                a = h + i * width
-                m = 1.0 - abs(i) / 6.0
-                return (m * math.cos(a), m * math.sin(a))
-        return ZERO
+            lo = int(((rel - half + half_width) % _TWO_PI) // width) % 12
+            hi = int(((rel + half + half_width) % _TWO_PI) // width) % 12
+            blocked |= arcs[lo * 12 + hi]
+        if not blocked:
+            return (cos(h), sin(h))
+        clear = first_clear[blocked]
+        if clear is None:
+            return ZERO
+        a = h + clear[0]
+        m = clear[1]
+        return (m * cos(a), m * sin(a))
 
     return f
 

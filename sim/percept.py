@@ -251,6 +251,8 @@ class Percept:
         for s in self.sensed.values():
             if s.kind == kind and (best is None or s.distance < best.distance):
                 best = s
+        if self._sense_objects is None:  # a world without objects
+            return best
         for s in self.objects().values():
             if s.kind == kind and (best is None or s.distance < best.distance):
                 best = s

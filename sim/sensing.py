@@ -61,15 +61,22 @@ class AgentGrid:
     of the agents in it, in no particular order), so the grid costs nothing where there are no
     agents and the world may be any size. With at most :data:`SCAN_ALL` agents there is no
     grid: :meth:`near` answers with every agent.
+
+    The agents of a cell's 3 x 3 block, what a sensor no wider than a cell looks at, are kept
+    per cell once asked for (:attr:`blocks`) until an agent enters or leaves one of its nine
+    cells: agents cross a cell's edge seldom, so most ticks a sensor's candidates are one
+    lookup, not nine.
     """
 
-    __slots__ = ("cell", "cells", "everyone", "live", "where")
+    __slots__ = ("blocks", "cell", "cells", "everyone", "live", "where")
 
     def __init__(self, cell: float, agents: int) -> None:
         self.cell = cell
         #: Every agent's index, in file order.
         self.everyone = list(range(agents))
         self.cells: dict[int, list[int]] | None = {} if agents > SCAN_ALL else None
+        #: The agents of each asked-for cell's 3 x 3 block, by the middle cell's key.
+        self.blocks: dict[int, list[int]] = {}
         #: Each agent's cell key (None: not in the grid, i.e. dead or not placed yet).
         self.where: list[int | None] = [None] * agents
         #: How many agents are in the grid.
@@ -79,6 +86,7 @@ class AgentGrid:
         """Empty the grid (a new scenario: :meth:`update` places every agent again)."""
         if self.cells is not None:
             self.cells.clear()
+            self.blocks.clear()
             self.where = [None] * len(self.where)
             self.live = 0
 
@@ -89,6 +97,7 @@ class AgentGrid:
         if cells is None:
             return
         where = self.where
+        blocks = self.blocks
         c = self.cell
         for i, x in enumerate(xs):
             old = where[i]
@@ -102,6 +111,9 @@ class AgentGrid:
                 else:
                     cell.append(i)
                 where[i] = key
+                if blocks:
+                    for off in _BLOCK:  # the blocks that hold the cell it entered
+                        blocks.pop(key - off, None)
                 if old is None:
                     self.live += 1
                     continue
@@ -110,6 +122,9 @@ class AgentGrid:
             else:  # it died
                 where[i] = None
                 self.live -= 1
+            if blocks:
+                for off in _BLOCK:  # the blocks that hold the cell it left
+                    blocks.pop(old - off, None)
             cell = cells[old]
             cell.remove(i)
             if not cell:
@@ -120,20 +135,24 @@ class AgentGrid:
         ``(x, y)``, overlaps: every live agent within ``r`` of it is among them (some may be
         farther or dead: callers check), in no particular order. Without a grid, or when that
         square covers more cells than there are live agents, :attr:`everyone` (in file
-        order)."""
+        order). The list is the grid's own: read it, never change it."""
         cells = self.cells
         if cells is None:
             return self.everyone
-        out: list[int] = []
         c = self.cell
         if r <= c:  # within the 3 x 3 block around the agent's cell
             base = self.where[i]
-            assert base is not None
-            for off in _BLOCK:
-                cell = cells.get(base + off)
-                if cell is not None:
-                    out += cell
-            return out
+            block = self.blocks.get(base)  # type: ignore[arg-type]
+            if block is None:
+                assert base is not None
+                block = []
+                for off in _BLOCK:
+                    cell = cells.get(base + off)
+                    if cell is not None:
+                        block += cell
+                self.blocks[base] = block
+            return block
+        out: list[int] = []
         i0, i1 = int((x - r) // c), int((x + r) // c)
         j0, j1 = int((y - r) // c), int((y + r) // c)
         if (i1 - i0 + 1) * (j1 - j0 + 1) > self.live:

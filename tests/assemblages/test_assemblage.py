@@ -54,6 +54,31 @@ def test_act_matches_components(make_percept, sense, schema):
     assert math.hypot(*total) > 0.0
 
 
+@pytest.mark.parametrize("n", range(7))
+def test_act_adds_in_member_order_bit_for_bit(make_percept, n):
+    # act writes the sum out for up to four members: the floats must be the loop's, -0.0 too
+    import random
+
+    r = random.Random(n)
+    p = make_percept()
+    for _ in range(50):
+        vecs = [(r.choice([-0.0, 0.0, r.uniform(-1e3, 1e3)]), r.uniform(-1, 1)) for _ in range(n)]
+        gains = [r.choice([1.0, -0.5, r.uniform(-2, 2)]) for _ in range(n)]
+        members = [(f"m{i}", const(v), g) for i, (v, g) in enumerate(zip(vecs, gains, strict=True))]
+        a = Assemblage("a", members)
+        vx = vy = 0.0
+        for (x, y), g in zip(vecs, gains, strict=True):
+            if g != 0.0:
+                vx += g * x
+                vy += g * y
+        got = a.act(p)
+        assert [v.hex() for v in got] == [vx.hex(), vy.hex()]
+        a.record = []
+        assert a.act(p) == got and len(a.record) == 2 * len(a.labels)
+        a.record = None
+        assert a.act(p) == got
+
+
 def test_zero_gain_members_are_dropped(make_percept):
     a = Assemblage(
         "a", [("f", const((1.0, 0.0)), 1.0), ("z", boom, 0.0), ("g", const((0.0, 1.0)), 0.5)]

@@ -672,6 +672,51 @@ def test_free_space_sector_boundaries(make_percept, schema):
     assert f(make_percept(obstacles=_ring_discs([344.0]), radius=0.01)) == approx((1.0, 0.0))
 
 
+def _free_space_by_the_loop(p, probe=3.0):
+    """move_to_free_space as first written (a list of sectors, marked and searched by loops)."""
+    two_pi = 2.0 * math.pi
+    width = two_pi / 12
+    blocked = None
+    for qx, qy, d in p.obstacles():
+        if d - p.radius > probe or d < 1e-9:
+            continue
+        rel = (math.atan2(qy - p.y, qx - p.x) - p.heading) % two_pi
+        half = math.asin(min(1.0, p.radius / d))
+        lo = int(((rel - half + width / 2) % two_pi) // width)
+        hi = int(((rel + half + width / 2) % two_pi) // width)
+        blocked = blocked or [False] * 12
+        i = lo
+        while True:
+            blocked[i % 12] = True
+            if i % 12 == hi:
+                break
+            i += 1
+    if blocked is None:
+        return (math.cos(p.heading), math.sin(p.heading))
+    for i in (0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6):
+        if not blocked[i % 12]:
+            a = p.heading + i * width
+            m = 1.0 - abs(i) / 6.0
+            return (m * math.cos(a), m * math.sin(a))
+    return (0.0, 0.0)
+
+
+def test_free_space_is_the_loop_bit_for_bit(make_percept, schema):
+    import random
+
+    r = random.Random(3)
+    f = schema("move_to_free_space")
+    for _ in range(400):
+        discs = [
+            Disc(r.uniform(-4, 4), r.uniform(-4, 4), r.uniform(0.05, 1.0))
+            for _ in range(r.randrange(0, 9))
+        ]
+        p = make_percept(
+            obstacles=discs, radius=r.uniform(0.1, 0.8), heading=r.uniform(-7, 7), x=0.0, y=0.0
+        )
+        assert f(p) == _free_space_by_the_loop(p)
+
+
 def test_free_space_widened_by_the_agents_angular_size(make_percept, schema):
     # agent radius 0.5 and boundary 1.9 m away: half-width asin(0.5 / 1.9) = 15.3 degrees, so the
     # obstacle straight ahead blocks sectors -1, 0 and 1

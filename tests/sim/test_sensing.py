@@ -176,3 +176,14 @@ def _check_near(grid: AgentGrid, xs: list[float], ys: list[float], r: random.Ran
         inside = {k for k in range(400) if math.hypot(xs[k] - xs[i], ys[k] - ys[i]) <= rad}
         assert inside <= set(near)
         assert len(near) == len(set(near))
+        if rad <= grid.cell:  # the 3 x 3 block around its cell, kept from earlier ticks
+            c = grid.cell
+            ci, cj = int(xs[i] // c), int(ys[i] // c)
+            block = {
+                k
+                for k in range(400)
+                if xs[k] == xs[k]
+                and abs(int(xs[k] // c) - ci) <= 1
+                and abs(int(ys[k] // c) - cj) <= 1
+            }
+            assert set(near) == block
