@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import copy
 import errno
+import gc
 import json
 import sys
 import traceback
@@ -498,10 +499,50 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+class _StartUp:
+    """The garbage collector while a command process starts.
+
+    Start-up (the parser, the library's classes and parameter models, the mission's validator
+    and model) makes some 60,000 objects that live as long as the process and almost no
+    garbage, yet the cyclic collector walks them again and again as they are made, and once
+    more at exit when the interpreter tears them down. In the command's own process
+    (:func:`main` called without ``argv``: the ``ethogram`` script, ``python -m ethogram``) the
+    collector is paused from the start until the start-up is :meth:`over`: then what start-up
+    made is frozen (``gc.freeze``: kept out of every later collection, so the process neither
+    walks it during the run nor frees it at exit: the system takes the memory back at once)
+    and the collector runs again as usual for the command's own work. A caller of ``main(argv)``
+    (the tests, a program) keeps its collector as it is."""
+
+    paused = False
+
+    @classmethod
+    def pause(cls) -> None:
+        gc.disable()
+        cls.paused = True
+
+    @classmethod
+    def over(cls) -> None:
+        if cls.paused:
+            cls.paused = False
+            gc.freeze()
+            gc.enable()
+
+
+def _loads_first(args: argparse.Namespace) -> bool:
+    """Whether the command's first work is to load its mission (:func:`_load` then ends the
+    start-up); any other command's start-up ends once the plugins are loaded."""
+    if args.func in (cmd_run, cmd_validate, cmd_graph):
+        return True
+    return args.func is cmd_learn and args.resume is None
+
+
 def _load(name: str, overrides: Sequence[str], stubs: Sequence[str] = ()):  # type: ignore[no-untyped-def]
     from ethogram.api import load
 
-    return load(name, overrides, stubs)
+    try:
+        return load(name, overrides, stubs)
+    finally:
+        _StartUp.over()
 
 
 def _print_warnings(m: Any) -> None:
@@ -1112,6 +1153,15 @@ def cmd_graph(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``ethogram`` command; returns the exit code."""
+    if argv is None:  # the command's own process (see _StartUp)
+        _StartUp.pause()
+    try:
+        return _main(argv)
+    finally:
+        _StartUp.over()
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = _parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
@@ -1126,6 +1176,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         from ethogram.plugins import load_plugins
 
         load_plugins(args.plugins)
+        if not _loads_first(args):
+            _StartUp.over()
         return func(args)
     except EthogramError as e:  # the tree: the input (exit 2), or a fault of ethogram's (1)
         if args.debug and e.exit_code == EXIT_FAULT:

@@ -306,3 +306,45 @@ def test_unrecorded_commands_leave_the_recording_stack_unloaded(tmp_path: Path, 
     )
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip().splitlines()[-1] == "[]"
+
+
+@pytest.mark.parametrize(
+    ("argv", "work"),
+    [
+        (["run", "intercept", "--no-record"], "ethogram.api.run"),
+        (["learn", "intercept", "--no-record", "--out", "o"], "ethogram.api.learn"),
+        (["learn", "--resume", "o"], "ethogram.api.learn"),
+        (["experiment", "intercept", "--grid", "seed=1", "--out", "e"], "ethogram.api.experiment"),
+    ],
+)
+def test_the_collector_runs_again_before_a_command_works(tmp_path: Path, argv, work) -> None:
+    """A command's own process pauses the garbage collector while it starts (ethogram.cli:
+    _StartUp) and runs it again, with what start-up made frozen, before the command's work: a
+    long session never runs without it, whichever way it starts."""
+    module, _, name = work.rpartition(".")
+    code = (
+        "import gc, importlib, sys\n"
+        "from ethogram.cli import main\n"
+        f"api = importlib.import_module({module!r})\n"
+        "def work(*a, **k):\n"
+        "    print(gc.isenabled(), gc.get_freeze_count() > 0)\n"
+        "    raise SystemExit(0)\n"
+        f"setattr(api, {name!r}, work)\n"
+        f"sys.argv = ['ethogram', *{argv!r}]\n"
+        "main()\n"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=HANG_S
+    )
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["True", "True"]
+
+
+def test_main_given_argv_leaves_the_callers_collector_alone() -> None:
+    import gc
+
+    from ethogram.cli import main
+
+    frozen = gc.get_freeze_count()
+    assert main(["validate", "intercept"]) == 0
+    assert gc.isenabled() and gc.get_freeze_count() == frozen
