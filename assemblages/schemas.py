@@ -61,13 +61,6 @@ def repulsion(clearance: float, margin: float, sphere: float) -> float:
     return (margin + sphere - clearance) / sphere
 
 
-def _select(p: Percept, target: str | None, kind: str | None) -> Sensed | None:
-    if target is not None:
-        return p.lookup(target)
-    assert kind is not None
-    return p.closest(kind)
-
-
 def _heading(p: Percept) -> Vector:
     return (math.cos(p.heading), math.sin(p.heading))
 
@@ -307,21 +300,22 @@ def move_to_intercept(pr: InterceptParams, ctx: BuildContext) -> SchemaFn:
     sensed, its velocity not yet known, or out of reach) the agent moves straight along its
     current heading, as the paper's INTERCEPT does.
     """
-    target, kind, aim, speed = pr.target, pr.class_, pr.aim, pr.speed
+    select, aim, speed = pr.selector(), pr.aim, pr.speed
     course = aim == "collision_course"
 
     def aim_point(p: Percept) -> tuple[float, float] | None:
-        s = _select(p, target, kind)
+        s = select(p)
         if s is None:
             return None
         v = s.velocity
         if v is None:
             return None
+        vx, vy = v
         vr = speed if speed is not None else p.max_speed
         if course:
-            t = collision_course(p.x, p.y, vr, s.x, s.y, v[0], v[1])
-            return (s.x + v[0] * t, s.y + v[1] * t) if t is not None else None
-        ax, ay, ok = nearest_point_intercept(p.x, p.y, vr, s.x, s.y, v[0], v[1])
+            t = collision_course(p.x, p.y, vr, s.x, s.y, vx, vy)
+            return (s.x + vx * t, s.y + vy * t) if t is not None else None
+        ax, ay, ok = nearest_point_intercept(p.x, p.y, vr, s.x, s.y, vx, vy)
         return (ax, ay) if ok else None
 
     seen: list[Any] = [-1, None]  # (stamp, aim point) of the last call, for the marker
@@ -357,10 +351,10 @@ def move_to_target(pr: MoveToTargetParams, ctx: BuildContext) -> SchemaFn:
     0 when nothing is sensed or within ``success_radius`` (m, default 0) of the target's sensed
     centre. MissionLab's MoveTo and Follow: approach an object to pick it up, follow a leader.
     """
-    target, kind, sr = pr.target, pr.class_, pr.success_radius
+    select, sr = pr.selector(), pr.success_radius
 
     def f(p: Percept) -> Vector:
-        s = _select(p, target, kind)
+        s = select(p)
         if s is None:
             return ZERO
         dx, dy = s.x - p.x, s.y - p.y

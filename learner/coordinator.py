@@ -143,6 +143,13 @@ class QCoordinator:
         self._got = -1
         self._tick = -1
         self.exits = [hasattr(b, "exit") for b in self.actions]
+        #: Per action, whether a reward term (the agent's or the team's) can pay while it runs:
+        #: on the ticks of the others nothing is evaluated, as nothing could pay.
+        self._pays = [
+            reward.can_pay(a) or (self.team is not None and self.team.can_pay(a))
+            for a in range(len(self.actions))
+        ]
+        self._labels: list[str] | None = None
         #: Set per scenario by :meth:`begin`: the exploration stream (None: greedy, no learning).
         self.rng: random.Random | None = None
         self.learning = True
@@ -163,7 +170,11 @@ class QCoordinator:
 
     def label(self, state: int) -> str:
         """A state as the paper writes it: the bits (``"10"``), with the action if part of it."""
-        return state_labels(len(self.vector.triggers), self.action_names, self.with_action)[state]
+        if self._labels is None:
+            self._labels = state_labels(
+                len(self.vector.triggers), self.action_names, self.with_action
+            )
+        return self._labels[state]
 
     # -- a scenario ---------------------------------------------------------------------------
     def begin(self, rng: random.Random | None, learning: bool = True) -> None:
@@ -216,10 +227,10 @@ class QCoordinator:
             self._tick = p.tick
         bits = self.vector.bits(p)
         if (
-            not self.started
-            or self.every_tick
-            or bits != self.bits_last
+            bits != self.bits_last
             or self.reward_flag
+            or not self.started
+            or self.every_tick
             or (self.timeout is not None and self.tau >= self.timeout)
         ):
             s = self.state_of(bits, self.current)
@@ -228,9 +239,19 @@ class QCoordinator:
                 return None
             self._decide(p, s)
         self.bits_last = bits
-        behaviour = self.actions[self.current]
-        v = behaviour.act(p)
-        r, positive, ender, event = self.reward(p, self.current)
+        current = self.current
+        v = self.actions[current].act(p)
+        if self._pays[current]:
+            self._pay(p, current)
+        else:  # no term can pay for this action: nothing earned, no reward event
+            self.reward_flag = False
+        self.tau += 1
+        return v
+
+    def _pay(self, p: Percept, current: int) -> None:
+        """This tick's reward for running action ``current``: summed into the decision, paid
+        into the team's purse, the scenario ended by a term that says so."""
+        r, positive, ender, event = self.reward(p, current)
         if r != 0.0:
             self.stats.reward += r
             self.acc += self.learner.gamma**self.tau * r if self.learner.per_tick else r
@@ -238,14 +259,12 @@ class QCoordinator:
             self.stats.rewarded = True
         self.reward_flag = event
         if self.team is not None:
-            tr, tpos, tender, tevent = self.team(p, self.current)
+            tr, tpos, tender, tevent = self.team(p, current)
             if tr != 0.0 or tpos or tevent:
                 self.purse.pay(p.tick, tr, tpos, tevent)  # type: ignore[union-attr]
             ender = ender or tender
         if ender is not None:
             p.request("end_scenario", reason=f"reward '{ender.label}' ended the scenario")
-        self.tau += 1
-        return v
 
     def _decide(self, p: Percept, s: int) -> None:
         L = self.learner
@@ -351,9 +370,9 @@ class QCoordinator:
         (discounted per tick under ``discount: per_tick``)."""
         return self.tau, self.acc
 
-    @property
-    def finished(self) -> bool:
-        return False
+    #: A coordinator never finishes: the action it chose goes on running (a plain attribute,
+    #: which the tick loop's "is every agent finished?" reads every tick).
+    finished = False
 
     def leaf(self) -> Any:
         """The assemblage the chosen action runs now."""

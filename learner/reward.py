@@ -69,6 +69,11 @@ class RewardSpec:
     def __init__(self, terms: Sequence[RewardTerm]) -> None:
         self.terms = tuple(terms)
 
+    def can_pay(self, action: int) -> bool:
+        """Whether some term can pay while ``action`` runs (one without an action always can):
+        on the ticks of an action none can, :meth:`__call__` answers nothing earned."""
+        return any(t.action is None or t.action == action for t in self.terms)
+
     def __call__(self, p: Percept, action: int) -> Payment:
         """This tick's reward for running ``action`` (see :class:`Payment`)."""
         if not self.terms:

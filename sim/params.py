@@ -19,7 +19,7 @@ Conventions:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -27,6 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field, PlainValidator, WithJsonSchem
 from pydantic_core import PydanticCustomError
 
 if TYPE_CHECKING:
+    from ethogram.sim.percept import Percept, Sensed
     from ethogram.sim.roads import Road
 
 __all__ = [
@@ -211,6 +212,17 @@ class Targeted(Params):
             found = "neither" if self.target is None else "both"
             raise ValueError(f"give exactly one of 'target' (a name) and 'class', found {found}")
         return self
+
+    def selector(self) -> Callable[[Percept], Sensed | None]:
+        """What these parameters pick, as a function of a Percept: ``p.lookup(target)`` or
+        ``p.closest(class)`` (a Python function: CPython runs a call to it from a schema or a
+        trigger in the caller's loop, where a C callable such as ``operator.methodcaller``
+        would enter the interpreter anew on every call)."""
+        target, kind = self.target, self.class_
+        if target is not None:
+            return lambda p: p.lookup(target)
+        assert kind is not None
+        return lambda p: p.closest(kind)
 
 
 @dataclass(frozen=True, slots=True)

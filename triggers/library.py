@@ -58,13 +58,6 @@ class _TargetedParams(TriggerParams, Targeted):
     pass
 
 
-def _selector(pr: Targeted):  # type: ignore[no-untyped-def]
-    target, kind = pr.target, pr.class_
-    if target is not None:
-        return lambda p: p.lookup(target)
-    return lambda p: p.closest(kind)
-
-
 # -- Immediate, Never ---------------------------------------------------------------------------
 @trigger("Immediate", _Empty)
 def immediate(pr: _Empty, ctx: BuildContext) -> Trigger:
@@ -175,13 +168,13 @@ def detect(pr: DetectParams, ctx: BuildContext) -> Trigger:
     ``range`` (m, default the sensor's) narrows it. Sensor dropouts make it flicker false and ghost
     readings true: add ``debounce`` where that matters.
     """
-    return _Detect(_selector(pr), pr.range, negate=False)
+    return _Detect(pr.selector(), pr.range, negate=False)
 
 
 @trigger("NotDetected", DetectParams)
 def not_detected(pr: DetectParams, ctx: BuildContext) -> Trigger:
     """True when the sensor does not report ``target`` (or anything of ``class``) this tick."""
-    return _Detect(_selector(pr), pr.range, negate=True)
+    return _Detect(pr.selector(), pr.range, negate=True)
 
 
 # -- Near ---------------------------------------------------------------------------------------
@@ -208,7 +201,7 @@ def near(pr: NearParams, ctx: BuildContext) -> Trigger:
     The distance is between centres, from the sensed (possibly noisy) position; default 1.0 m. The
     paper's NEAR is ``Near`` with the detonation range.
     """
-    return _Near(_selector(pr), pr.distance)
+    return _Near(pr.selector(), pr.distance)
 
 
 # -- NearPlace ----------------------------------------------------------------------------------
@@ -239,7 +232,7 @@ def near_place(pr: NearPlaceParams, ctx: BuildContext) -> Trigger:
     zone, a can already at the depot. Pair it with ``AtGoal`` for where the agent itself is.
     """
     px, py = ctx.point(pr.place)
-    return _NearPlace(_selector(pr), px, py, pr.distance)
+    return _NearPlace(pr.selector(), px, py, pr.distance)
 
 
 # -- CanIntercept -------------------------------------------------------------------------------
@@ -264,7 +257,7 @@ class CanInterceptParams(_TargetedParams):
 
 
 class _CanIntercept(Trigger):
-    __slots__ = ("at_rest", "held", "horizon", "method", "min_speed", "select", "speed")
+    __slots__ = ("at_rest", "held", "horizon", "method", "min_speed", "nearest", "select", "speed")
 
     @property
     def stateful(self) -> bool:  # type: ignore[override]
@@ -275,6 +268,7 @@ class _CanIntercept(Trigger):
         super().__init__()
         self.select = select
         self.method, self.speed, self.horizon = pr.method, pr.speed, pr.horizon
+        self.nearest = pr.method == "nearest_point"
         self.min_speed, self.at_rest = pr.min_speed, pr.at_rest
         self.held = False
 
@@ -286,17 +280,25 @@ class _CanIntercept(Trigger):
         v = s.velocity
         if v is None:
             return False
-        last = s.last_speed
-        if math.hypot(v[0], v[1]) < self.min_speed or (last is not None and last < self.min_speed):
-            return self.held if self.at_rest == "hold" else self.at_rest == "interceptible"
+        vx, vy = v
+        slow = self.min_speed
+        if _hypot(vx, vy) < slow:
+            return self._at_rest()
+        last = s.last_speed  # stopped since the last detection: at rest at once
+        if last is not None and last < slow:
+            return self._at_rest()
         vr = self.speed if self.speed is not None else p.max_speed
-        if self.method == "nearest_point":
-            ok = nearest_point_intercept(p.x, p.y, vr, s.x, s.y, v[0], v[1])[2]
+        if self.nearest:
+            ok = nearest_point_intercept(p.x, p.y, vr, s.x, s.y, vx, vy)[2]
         else:
-            t = collision_course(p.x, p.y, vr, s.x, s.y, v[0], v[1])
+            t = collision_course(p.x, p.y, vr, s.x, s.y, vx, vy)
             ok = t is not None and (self.horizon is None or t <= self.horizon)
         self.held = ok
         return ok
+
+    def _at_rest(self) -> bool:
+        """The answer for a target at rest (``at_rest``)."""
+        return self.held if self.at_rest == "hold" else self.at_rest == "interceptible"
 
     def clear(self) -> None:
         super().clear()
@@ -319,7 +321,7 @@ def can_intercept(pr: CanInterceptParams, ctx: BuildContext) -> Trigger:
     the value it had when it came to rest, so the paper's mine, having caught the tank, "remains
     in state 10 or 11 until the tank is destroyed"; or ``not_interceptible``, or ``interceptible``.
     """
-    return _CanIntercept(_selector(pr), pr)
+    return _CanIntercept(pr.selector(), pr)
 
 
 # -- Wait, Timeout ------------------------------------------------------------------------------

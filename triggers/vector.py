@@ -17,13 +17,16 @@ __all__ = ["TriggerVector"]
 class TriggerVector:
     """Ordered named triggers evaluated together into an integer state ``0 .. 2**k - 1``."""
 
-    __slots__ = ("names", "triggers")
+    __slots__ = ("_items", "names", "triggers")
 
     def __init__(self, names: Sequence[str], triggers: Sequence[Trigger]) -> None:
         if len(names) != len(triggers):
             raise ValueError("one name per trigger")
         self.names = tuple(names)
         self.triggers = tuple(triggers)
+        #: Each trigger, and whether it caches its calls as the base class does (so :meth:`bits`
+        #: reads its cache, or evaluates it, without the frame of its ``__call__``).
+        self._items = tuple((t, type(t).__call__ is Trigger.__call__) for t in self.triggers)
 
     def __len__(self) -> int:
         return len(self.triggers)
@@ -34,10 +37,20 @@ class TriggerVector:
         return 1 << len(self.triggers)
 
     def bits(self, p: Percept) -> int:
-        """This tick's state: the first trigger is the highest bit."""
+        """This tick's state: the first trigger is the highest bit. (Every trigger is called
+        as ``t(p)`` would: :meth:`Trigger.__call__`'s per-tick cache, inline.)"""
         b = 0
-        for t in self.triggers:
-            b = (b << 1) | (1 if t(p) else 0)
+        stamp = p.stamp
+        for t, cached in self._items:
+            if not cached:
+                v = t(p)
+            elif t._tick == stamp:
+                v = t._value
+            else:
+                v = t.evaluate(p)
+                t._tick = stamp
+                t._value = v
+            b = (b << 1) | (1 if v else 0)
         return b
 
     def label(self, state: int) -> str:

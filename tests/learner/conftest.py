@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -99,10 +100,12 @@ def force(s: Session, rows: list[list[float]]) -> None:
 
 @dataclass
 class Recorder:
-    """What the coordinator saw and did: per tick the bits and the reward; every update call."""
+    """What the coordinator saw and did: per tick the bits and the reward; every update call.
+    (The coordinator asks for the reward only on the ticks of an action some term pays for: a
+    tick it did not ask reads 0.0, what the reward spec answers then.)"""
 
     bits: dict[int, int] = field(default_factory=dict)
-    rewards: dict[int, float] = field(default_factory=dict)
+    rewards: defaultdict[int, float] = field(default_factory=lambda: defaultdict(float))
     updates: list[tuple[int, int, float, int, int | None]] = field(default_factory=list)
 
     def clear(self) -> None:
