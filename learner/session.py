@@ -389,6 +389,61 @@ class Seat:
         return task_warnings(self.rows, self.evaluation)
 
 
+def _csv_line(values: Sequence[Any]) -> str:
+    """One line of metrics.csv, as a ``csv.writer`` writes it."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(values)
+    return buf.getvalue()
+
+
+def _with_last(d: dict[str, Any], key: str, value_json: str) -> str:
+    """``json.dumps(d | {key: value})`` where the value is given as its JSON text and ``key`` is
+    not in ``d``: the same text, the value not encoded again."""
+    head = json.dumps(d)
+    return (
+        f"{head[:-1]}, {json.dumps(key)}: {value_json}}}"
+        if d
+        else f"{{{json.dumps(key)}: {value_json}}}"
+    )
+
+
+class _RowTexts:
+    """The text of each item of a growing table (a scenario's row in session.json, its line
+    in metrics.csv), each made once: rows are records, appended as scenarios end and never
+    changed, so a checkpoint makes only the texts of the rows since the one before.
+
+    :meth:`lines` gives the texts of items ``0..n-1``: those made before are kept while the
+    rows they were made of are still the same objects (a session resumed from its checkpoint
+    has new ones) and ``key`` (what else the texts depend on: a CSV's columns) is the same."""
+
+    def __init__(self) -> None:
+        self.key: Any = None
+        self.made: list[tuple[tuple[Any, ...], str]] = []
+
+    def lines(
+        self,
+        n: int,
+        rows: Callable[[int], tuple[Any, ...]],
+        text: Callable[[int], str],
+        key: Any = None,
+    ) -> list[str]:
+        made = self.made
+        k = len(made)
+        if (
+            key != self.key
+            or k > n
+            or (k and not (_same(made[0][0], rows(0)) and _same(made[-1][0], rows(k - 1))))
+        ):
+            self.key = key
+            made.clear()
+        made += [(rows(i), text(i)) for i in range(len(made), n)]
+        return [t for _, t in made]
+
+
+def _same(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
+    return len(a) == len(b) and all(x is y for x, y in zip(a, b, strict=True))
+
+
 class Session:
     """A learning session over ``mission``'s learners (see the module docstring)."""
 
@@ -465,6 +520,8 @@ class Session:
         ]
         #: Scenarios run so far.
         self.ran = 0
+        #: The rows' texts in the checkpoint files, made once each (see checkpoint()).
+        self._texts: dict[tuple[str, ...], _RowTexts] = {}
 
     @property
     def legacy(self) -> bool:
@@ -690,7 +747,12 @@ class Session:
         return self.done and self.written == len(self.rows) == self.checkpointed
 
     def checkpoint(self) -> None:
-        """Write session.json and metrics.csv (atomically)."""
+        """Write session.json and metrics.csv (atomically).
+
+        Both hold every row so far; a row's text (its JSON, its CSV line) is made once, when
+        the first checkpoint after its scenario writes it (see :class:`_RowTexts`), so a
+        session's checkpoints cost what its new rows do. The files are byte for byte what
+        ``json.dumps`` of the whole checkpoint and a ``csv.writer`` over every row write."""
         assert self.out is not None
         state = {
             "version": CHECKPOINT_VERSION,
@@ -715,35 +777,46 @@ class Session:
                     "visits": self.visits,
                     "tries": self.tries,
                     "evaluation": self.evaluation.as_dict() if self.evaluation else None,
-                    "rows": [r.as_dict() for r in self.rows],
                 }
             )
+            text = _with_last(state, "rows", self._row_json(self.seat))
         else:
             state["learning"] = list(self.learning)
             state["learners"] = self._state()
-            state["seats"] = [
-                {
-                    "learner": seat.learner.name,
-                    "agent": seat.agent,
-                    "visits": seat.visits,
-                    "tries": seat.tries,
-                    "evaluation": seat.evaluation.as_dict() if seat.evaluation else None,
-                    "rows": [r.as_dict() for r in seat.rows],
-                }
+            seats = [
+                _with_last(
+                    {
+                        "learner": seat.learner.name,
+                        "agent": seat.agent,
+                        "visits": seat.visits,
+                        "tries": seat.tries,
+                        "evaluation": seat.evaluation.as_dict() if seat.evaluation else None,
+                    },
+                    "rows",
+                    self._row_json(seat),
+                )
                 for seat in self.seats
             ]
-        atomic_write(self.out / "session.json", json.dumps(state))
+            text = _with_last(state, "seats", f"[{', '.join(seats)}]")
+        atomic_write(self.out / "session.json", text)
         self.checkpointed = len(self.rows)
         atomic_write(self.out / "metrics.csv", self.metrics_csv())
+
+    def _row_json(self, seat: Seat) -> str:
+        """The JSON of ``seat``'s rows, a list (each row's text made once)."""
+        texts = self._texts.setdefault(("json", seat.key), _RowTexts())
+        rows = seat.rows
+        lines = texts.lines(
+            len(rows), lambda i: (rows[i],), lambda i: json.dumps(rows[i].as_dict())
+        )
+        return f"[{', '.join(lines)}]"
 
     def metrics_csv(self) -> str:
         if not self.legacy:
             return self._seats_csv()
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
         qcols = [f"Q[{s},{a}]" for s in self.states for a in self.seat.learner.actions]
         names = self._schedule_names()
-        w.writerow(
+        head = _csv_line(
             [
                 "scenario",
                 "reward",
@@ -756,8 +829,11 @@ class Session:
                 *qcols,
             ]
         )
-        for r in self.rows:
-            w.writerow(
+        rows = self.rows
+
+        def line(i: int) -> str:
+            r = rows[i]
+            return _csv_line(
                 [
                     r.scenario,
                     repr(r.reward),
@@ -770,7 +846,9 @@ class Session:
                     *map(repr, r.q),
                 ]
             )
-        return buf.getvalue()
+
+        texts = self._texts.setdefault(("csv",), _RowTexts())
+        return head + "".join(texts.lines(len(rows), lambda i: (rows[i],), line, key=head))
 
     def _schedule_names(self) -> list[str]:
         """The schedules' names over every seat, in the order they first appear."""
@@ -783,8 +861,6 @@ class Session:
         """metrics.csv of several seats: a row per scenario and seat, ``learner`` and ``agent``
         after ``scenario``, then the Q values of every learner's states (blank in the rows of
         the others): ``Q[LEARNER:STATE,ACTION]``."""
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
         cols: dict[str, list[str]] = {}
         for seat in self.seats:
             name = seat.learner.name
@@ -808,29 +884,40 @@ class Session:
             *names,
             "outcome",
         ]
-        w.writerow([*head, *(c for cs in cols.values() for c in cs)])
-        for i in range(self.ran):
-            for seat in self.seats:
+        header = _csv_line([*head, *(c for cs in cols.values() for c in cs)])
+        seats = self.seats
+
+        def line(i: int) -> str:  # scenario i's rows, a line per seat
+            out = []
+            for seat in seats:
                 r = seat.rows[i]
                 q = []
                 for name, cs in cols.items():
                     q += list(map(repr, r.q)) if name == seat.learner.name else [""] * len(cs)
-                w.writerow(
-                    [
-                        r.scenario,
-                        seat.learner.name,
-                        seat.agent,
-                        repr(r.reward),
-                        int(r.rewarded),
-                        r.ticks,
-                        r.decisions,
-                        r.policy_changes,
-                        *(_cell(r.schedules, n) for n in names),
-                        r.outcome,
-                        *q,
-                    ]
+                out.append(
+                    _csv_line(
+                        [
+                            r.scenario,
+                            seat.learner.name,
+                            seat.agent,
+                            repr(r.reward),
+                            int(r.rewarded),
+                            r.ticks,
+                            r.decisions,
+                            r.policy_changes,
+                            *(_cell(r.schedules, n) for n in names),
+                            r.outcome,
+                            *q,
+                        ]
+                    )
                 )
-        return buf.getvalue()
+            return "".join(out)
+
+        def rows(i: int) -> tuple[ScenarioRow, ...]:
+            return tuple(seat.rows[i] for seat in seats)
+
+        texts = self._texts.setdefault(("csv",), _RowTexts())
+        return header + "".join(texts.lines(self.ran, rows, line, key=header))
 
     def write_outputs(self, res: LearnResult) -> None:
         assert self.out is not None

@@ -287,6 +287,40 @@ def test_session_json(outputs) -> None:
     assert len(state["rows"]) == 60
 
 
+@pytest.mark.parametrize("name", ["intercept", "roles"])  # one seat; several seats
+def test_each_checkpoint_is_what_json_and_csv_write_of_it(tmp_path: Path, name: str) -> None:
+    """A checkpoint makes only its new rows' texts (Session.checkpoint): every session.json
+    and metrics.csv written is still exactly what json.dumps and a csv.writer write of what
+    they hold, with every row so far, however many checkpoints came before."""
+    out = tmp_path / "s"
+    s = Session(ethogram.load(name), 3, scenarios=12, ticks=60, out=out, checkpoint_every=5)
+    seen: dict[str, set[str]] = {"session.json": set(), "metrics.csv": set()}
+
+    def peek(_row, _s) -> None:
+        for f, texts in seen.items():
+            if (out / f).exists():
+                texts.add((out / f).read_text())
+
+    s.run(peek)
+    for f, texts in seen.items():
+        texts.add((out / f).read_text())
+    assert len(seen["session.json"]) == 3 and len(seen["metrics.csv"]) == 3  # 5, 10, 12 rows
+    for text in seen["session.json"]:
+        state = json.loads(text)
+        assert json.dumps(state) == text
+        seats = state.get("seats") or [state]
+        assert {len(seat["rows"]) for seat in seats} == {state["done"]}
+    for text in seen["metrics.csv"]:
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerows(csv.reader(io.StringIO(text)))
+        assert buf.getvalue() == text
+    resumed = tmp_path / "r"
+    Session(ethogram.load(name), 3, scenarios=7, ticks=60, out=resumed, checkpoint_every=5).run()
+    Session.resume(resumed, scenarios=12, checkpoint_every=5).run()
+    for f in ("session.json", "metrics.csv"):
+        assert (resumed / f).read_text() == (out / f).read_text(), f
+
+
 def test_atomic_write_keeps_the_old_file_when_the_write_fails(tmp_path: Path, monkeypatch) -> None:
     p = tmp_path / "f.json"
     atomic_write(p, "old")
