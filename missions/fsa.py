@@ -151,28 +151,32 @@ class FSA:
     def act(self, p: Percept) -> Vector:
         st = self.current
         assert st is not None
-        if st.transitions:
-            fired: tuple[State, str] | None = None
-            if st.eval_all:
-                for guard, target, label in st.transitions:
+        transitions = st.transitions
+        if transitions:
+            if st.eval_all:  # every guard, the first that holds fires
+                fired: tuple[State, str] | None = None
+                for guard, target, label in transitions:
                     if guard(p) and fired is None:
                         fired = (target, label)
+                if fired is not None:
+                    st = self._fire(st, fired[0], fired[1], p)
             else:
-                for guard, target, label in st.transitions:
+                for guard, target, label in transitions:
                     if guard(p):
-                        fired = (target, label)
+                        st = self._fire(st, target, label, p)
                         break
-            if fired is not None:
-                target, label = fired
-                self.log.append((p.tick, self.prefix + st.name, self.prefix + target.name, label))
-                self._go(target, p)
-                st = target
         v = st.behaviour.act(p)
         if st.end is not None and st.end(p):
             p.request(
                 "end_scenario", reason=f"state {self.prefix}{st.name} ended it: {st.end_label}"
             )
         return v
+
+    def _fire(self, st: State, target: State, label: str, p: Percept) -> State:
+        """Take the transition from ``st`` to ``target`` (guard ``label``): log it, go."""
+        self.log.append((p.tick, self.prefix + st.name, self.prefix + target.name, label))
+        self._go(target, p)
+        return target
 
     @property
     def finished(self) -> bool:

@@ -8,13 +8,14 @@ lookup per query, no scan of all obstacles and no pymunk call.
 
 from __future__ import annotations
 
-import functools
 import math
 import random
 import re
-from collections import defaultdict
+import sys
+from collections import OrderedDict, defaultdict
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from ethogram.sim.errors import UserError
 from ethogram.sim.geometry import Point, nearest_on_ring, nearest_on_segment, point_in_ring
@@ -359,13 +360,12 @@ def coverage_of(discs: Sequence[Disc], region: tuple[float, float, float, float]
     return float(shapely.union_all(polys).intersection(box).area / box.area)
 
 
-@functools.lru_cache(maxsize=16)
 def _other_cells(
     obstacles: tuple[Polygon | Segment, ...], grid: tuple[float, float, float, float, int, int]
 ) -> tuple[tuple[Polygon | Segment, ...], ...]:
     """Per cell of the grid ``(x0, y0, reach, cell, nx, ny)``, the ``obstacles`` (walls,
-    polygons: not discs) whose bounds come within ``reach`` of it, in their order. Cached: the
-    worlds of a session's scenarios and evaluation differ in their fields' discs, not in these."""
+    polygons: not discs) whose bounds come within ``reach`` of it, in their order (what
+    :data:`_OTHER_CELLS` keeps)."""
     x0, y0, reach, cell, nx, ny = grid
     other_cells: defaultdict[int, list[Polygon | Segment]] = defaultdict(list)
     for ob in obstacles:
@@ -385,6 +385,60 @@ def _other_cells(
     for k, o in other_cells.items():
         out[k] = tuple(o)
     return tuple(out)
+
+
+#: Most bytes :data:`_OTHER_CELLS` keeps (about 4 MB: the cells of ten 1000-agent worlds of
+#: the scaling benchmark, or one world of the largest grid, :data:`MAX_INDEX_CELLS`, whose
+#: pointers alone take 2 MB).
+MAX_CACHED_CELL_BYTES = 4 << 20
+
+
+class _CellCache:
+    """:func:`_other_cells` by its arguments, least recently used first out, at most
+    ``limit`` bytes in all (the tuples of cells, by ``sys.getsizeof``; an answer larger than
+    that is not kept). The worlds of a session's scenarios and evaluation differ in their
+    fields' discs, not in their walls and polygons: each such world after the first finds its
+    cells here."""
+
+    __slots__ = ("entries", "limit", "size")
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.entries: OrderedDict[Any, tuple[tuple[tuple[Polygon | Segment, ...], ...], int]]
+        self.entries = OrderedDict()
+        #: Bytes held now.
+        self.size = 0
+
+    def cells(
+        self,
+        obstacles: tuple[Polygon | Segment, ...],
+        grid: tuple[float, float, float, float, int, int],
+    ) -> tuple[tuple[Polygon | Segment, ...], ...]:
+        key = (obstacles, grid)
+        try:
+            hit = self.entries.get(key)
+        except TypeError:  # an obstacle that cannot be hashed (a plugin's): not kept
+            return _other_cells(obstacles, grid)
+        if hit is not None:
+            self.entries.move_to_end(key)
+            return hit[0]
+        cells = _other_cells(obstacles, grid)
+        size = sys.getsizeof(cells) + sum(sys.getsizeof(c) for c in cells if c)
+        if size <= self.limit:
+            self.entries[key] = (cells, size)
+            self.size += size
+            while self.size > self.limit:
+                _, (_, old) = self.entries.popitem(last=False)
+                self.size -= old
+        return cells
+
+    def clear(self) -> None:
+        self.entries.clear()
+        self.size = 0
+
+
+#: The cells of walls and polygons of the grids built so far in this process.
+_OTHER_CELLS = _CellCache(MAX_CACHED_CELL_BYTES)
 
 
 @dataclass(slots=True)
@@ -455,11 +509,7 @@ class ObstacleIndex:
         discs: list[tuple[tuple[float, float, float], ...]] = [()] * (nx * ny)
         for k, c in disc_cells.items():
             discs[k] = tuple(c)
-        grid = (x0, y0, reach, cell, nx, ny)
-        try:
-            others = list(_other_cells(tuple(walls), grid))
-        except TypeError:  # an obstacle that cannot be hashed (a plugin's): not cached
-            others = list(_other_cells.__wrapped__(tuple(walls), grid))
+        others = list(_OTHER_CELLS.cells(tuple(walls), (x0, y0, reach, cell, nx, ny)))
         return cls(bounds=bounds, reach=reach, cell=cell, nx=nx, ny=ny, discs=discs, others=others)
 
     def cell_of(self, x: float, y: float) -> int:

@@ -40,7 +40,7 @@ from ethogram.sim.percept import Sensed
 if TYPE_CHECKING:
     from ethogram.sim.world import AgentState, ObjectState, SensorSpec
 
-__all__ = ["AgentGrid", "AgentSensor"]
+__all__ = ["AgentGrid", "AgentSensor", "sense_agents"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -133,9 +133,11 @@ class AgentGrid:
     def near(self, i: int, x: float, y: float, r: float) -> list[int]:
         """Agents in the cells that the square of half-side ``r`` m around agent ``i``, at
         ``(x, y)``, overlaps: every live agent within ``r`` of it is among them (some may be
-        farther or dead: callers check), in no particular order. Without a grid, or when that
-        square covers more cells than there are live agents, :attr:`everyone` (in file
-        order). The list is the grid's own: read it, never change it."""
+        farther or dead: callers check). Without a grid, or when that square covers more cells
+        than there are live agents, :attr:`everyone`; with ``r`` no wider than a cell, the
+        agents of the 3 x 3 block around agent ``i``'s cell: both in file order. Wider, the
+        cells the square overlaps, in no particular order. A list of the grid's own: read it,
+        never change it."""
         cells = self.cells
         if cells is None:
             return self.everyone
@@ -150,6 +152,7 @@ class AgentGrid:
                     cell = cells.get(base + off)
                     if cell is not None:
                         block += cell
+                block.sort()
                 self.blocks[base] = block
             return block
         out: list[int] = []
@@ -185,6 +188,7 @@ class AgentSensor:
         "noise",
         "object_keys",
         "object_records",
+        "plain",
         "range",
         "records",
         "seed",
@@ -208,6 +212,8 @@ class AgentSensor:
         self.dropout = spec.dropout
         self.ghost = spec.ghost
         self.track = spec.track
+        #: Whether it reports every agent in range as it is (no noise, dropouts or ghosts).
+        self.plain = spec.noise <= 0.0 and spec.dropout <= 0.0 and spec.ghost <= 0.0
         self.sensed = sensed
         self.seed = seed
         self.episode = 0
@@ -245,7 +251,8 @@ class AgentSensor:
         grid: AgentGrid,
     ) -> None:
         """This tick's reports from ``(ox, oy)`` at ``tick`` (sim time ``t``, s): ``xs``, ``ys``
-        are the agents' positions this tick (NaN for the dead), ``grid`` holds them."""
+        are the agents' positions this tick (NaN for the dead), ``grid`` holds them. (The
+        world's tick reads most sensors in :func:`sense_agents`, which gives the same reports.)"""
         sensed = self.sensed
         if sensed:
             for s in sensed.values():
@@ -257,24 +264,6 @@ class AgentSensor:
         srange, dropout, me = self.range, self.dropout, self.index
         hypot = math.hypot
         candidates = grid.near(me, ox, oy, srange)
-        if candidates is grid.everyone and dropout <= 0.0 and self.noise <= 0.0:
-            # Every agent, in file order, read as it is: report each one in range at once.
-            records = self.records
-            for ti in candidates:
-                if ti != me:
-                    tx, ty = xs[ti], ys[ti]
-                    d = hypot(tx - ox, ty - oy)
-                    if d <= srange:  # a dead agent's NaN never is
-                        s = records.get(ti)
-                        if s is None:
-                            s = self._record(ti)
-                        s.x, s.y = tx, ty
-                        s.distance = d
-                        s.track.append((t, tx, ty))
-                        s.tick = tick
-                        s.detected = True
-                        sensed[s.name] = s
-            return
         hits: list[int] | None = None
         for ti in candidates:
             # A dead agent's NaN position is never within range.
@@ -389,3 +378,59 @@ class AgentSensor:
             s.tick = tick
             out[s.name] = s
         return out
+
+
+def sense_agents(
+    observers: Sequence[tuple[AgentState, AgentSensor]],
+    tick: int,
+    t: float,
+    xs: Sequence[float],
+    ys: Sequence[float],
+    grid: AgentGrid,
+) -> None:
+    """Every active observer's reports of the other agents this tick, as each sensor's
+    :meth:`AgentSensor.sense` gives them: ``observers`` pairs each agent that has a sensor with
+    it, in file order; ``xs``, ``ys`` are the agents' positions this tick (NaN for the dead),
+    ``grid`` holds them.
+
+    A plain sensor (no noise, dropouts or ghosts) no wider than the grid's cells, the common
+    one, is read here in one pass over its candidates, which come in file order: each agent in
+    range is reported as it is. The others go through :meth:`AgentSensor.sense`.
+    """
+    hypot = math.hypot
+    everyone = grid.everyone
+    cells, blocks, where, width = grid.cells, grid.blocks, grid.where, grid.cell
+    for obs, sensor in observers:
+        if not obs.active:
+            continue
+        ox, oy = obs.x, obs.y
+        me, srange = sensor.index, sensor.range
+        if not sensor.plain or (cells is not None and srange > width):
+            sensor.sense(ox, oy, tick, t, xs, ys, grid)
+            continue
+        if cells is None:
+            candidates = everyone
+        else:
+            candidates = blocks.get(where[me])  # type: ignore[arg-type]
+            if candidates is None:
+                candidates = grid.near(me, ox, oy, srange)
+        sensed = sensor.sensed
+        if sensed:
+            for s in sensed.values():
+                s.detected = False
+            sensed.clear()
+        records = sensor.records
+        for ti in candidates:
+            if ti != me:
+                tx, ty = xs[ti], ys[ti]
+                d = hypot(tx - ox, ty - oy)
+                if d <= srange:  # a dead agent's NaN never is
+                    s = records.get(ti)
+                    if s is None:
+                        s = sensor._record(ti)
+                    s.x, s.y = tx, ty
+                    s.distance = d
+                    s.track.append((t, tx, ty))
+                    s.tick = tick
+                    s.detected = True
+                    sensed[s.name] = s

@@ -32,7 +32,7 @@ from ethogram.sim.geometry import Point, clip_norm
 from ethogram.sim.obstacles import Disc, Obstacle, ObstacleIndex, Polygon, Segment, fill_region
 from ethogram.sim.percept import Percept, Sensed
 from ethogram.sim.roads import Road
-from ethogram.sim.sensing import SCAN_ALL, AgentGrid, AgentSensor
+from ethogram.sim.sensing import SCAN_ALL, AgentGrid, AgentSensor, sense_agents
 
 __all__ = [
     "AgentSpec",
@@ -78,6 +78,7 @@ def _body_calls() -> tuple[Callable[[Any], Any], Callable[[Any], Any], Callable[
 
 
 _get_position, _get_velocity, _set_velocity = _body_calls()
+_hypot, _atan2 = math.hypot, math.atan2
 #: Whether the calls above take chipmunk's body pointer (else the pymunk Body itself).
 _RAW = _get_position is not pymunk.Body.position.fget
 
@@ -345,6 +346,10 @@ class World:
                 ag.sensor = AgentSensor(
                     ag.index, ag.spec.sensor, self.agents, ag.percept.sensed, seed
                 )
+        #: Each agent that has a sensor, with it, in file order.
+        self._observers = [(ag, ag.sensor) for ag in self.agents if ag.sensor is not None]
+        #: Whether :meth:`_read_poses` keeps :attr:`xs`, :attr:`ys` itself (this world's does).
+        self._gathered = type(self)._read_poses is World._read_poses
         ranges = [a.sensor.range for a in spec.agents if a.sensor is not None]
         #: Where the agents are this tick, for the sensors (cells as wide as the shortest range).
         self.agent_grid = AgentGrid(min(ranges) if ranges else 1.0, len(self.agents))
@@ -366,6 +371,9 @@ class World:
         #: bodies at once (pymunk.batch): one call instead of one per agent.
         self._batch = pymunk.batch.Buffer() if len(self.agents) > SCAN_ALL else None
         self._velocities = pymunk.batch.Buffer() if self._batch is not None else None
+        #: Whether :meth:`command` leaves the command to :meth:`_advance`'s batch write (this
+        #: world's :meth:`_move` would do nothing then; another body's world moves its own).
+        self._deferred = self._velocities is not None and type(self)._move is World._move
         #: Per live agent: its body's float offset in a position batch, its index, its state.
         self._slots: list[tuple[int, int, AgentState]] | None = None
         #: Per live agent: its control body's float offset in a velocity batch, its state.
@@ -475,12 +483,13 @@ class World:
         self._sense()
 
     def _read_poses(self) -> None:
-        """Every live agent's position into ``x, y`` and its odometer: one pymunk read each, or
-        one batch read for all past SCAN_ALL agents."""
+        """Every live agent's position into ``x, y``, :attr:`xs`, :attr:`ys` and its odometer:
+        one pymunk read each, or one batch read for all past SCAN_ALL agents."""
         agents = self.agents
         hypot = math.hypot
         inf = math.inf
         buf = self._batch
+        xs, ys = self.xs, self.ys
         if buf is None:
             position = _get_position
             for ag in agents:
@@ -492,6 +501,8 @@ class World:
                         raise self._diverged(ag, x, y)
                     ag.percept.odometer += d
                     ag.x, ag.y = x, y
+                    xs[ag.index] = x
+                    ys[ag.index] = y
             return
         slots = self._slots
         if slots is None:
@@ -499,13 +510,15 @@ class World:
         buf.clear()
         pymunk.batch.get_space_bodies(self.space, _POSITION, buf)
         xy = memoryview(buf.float_buf()).cast("d")
-        for k, _, ag in slots:
+        for k, i, ag in slots:
             x, y = xy[k], xy[k + 1]
             d = hypot(x - ag.x, y - ag.y)
             if not d < inf:
                 raise self._diverged(ag, x, y)
             ag.percept.odometer += d
             ag.x, ag.y = x, y
+            xs[i] = x
+            ys[i] = y
 
     def _body_slots(self) -> list[tuple[int, int, AgentState]]:
         """Where each live agent's body is in a batch read of the space's bodies (and, in
@@ -523,21 +536,18 @@ class World:
 
     def _sense(self) -> None:
         """Every active sensor's reports of the other agents, from this tick's positions (what
-        :meth:`_read_poses` put in each agent's ``x, y``, gathered into :attr:`xs`, :attr:`ys`)."""
+        :meth:`_read_poses` put in each agent's ``x, y``, gathered into :attr:`xs`, :attr:`ys`;
+        this world's own :meth:`_read_poses` fills those at once)."""
         tick = self.tick
-        t = tick * self.dt
-        agents = self.agents
         xs, ys = self.xs, self.ys
-        for i, ag in enumerate(agents):  # a destroyed agent's stays NaN (_destroy)
-            if ag.alive:
-                xs[i] = ag.x
-                ys[i] = ag.y
+        if not self._gathered:  # another body's _read_poses fills only the agents' x, y
+            for i, ag in enumerate(self.agents):  # a destroyed agent's stays NaN (_destroy)
+                if ag.alive:
+                    xs[i] = ag.x
+                    ys[i] = ag.y
         grid = self.agent_grid
         grid.update(xs, ys)
-        for obs in agents:
-            sensor = obs.sensor
-            if sensor is not None and obs.active:
-                sensor.sense(obs.x, obs.y, tick, t, xs, ys, grid)
+        sense_agents(self._observers, tick, tick * self.dt, xs, ys, grid)
 
     def _diverged(self, ag: AgentState, x: float, y: float) -> SimulationDiverged:
         v = ag.body.velocity if ag.body is not None else (math.nan, math.nan)
@@ -588,20 +598,22 @@ class World:
         at the next :meth:`step` (one batch write for all of them)."""
         ag = self.agents[i]
         limit = ag.spec.max_speed
-        if not math.hypot(vx, vy) <= limit:  # too fast, or NaN
+        if not _hypot(vx, vy) <= limit:  # too fast, or NaN
             vx, vy = clip_norm(vx, vy, limit)
         drive = ag.drive
         if drive is not None:
             vx, vy = drive.steer(vx, vy, self.dt)
             ag.heading = drive.heading
             if vx != ag.cmd_x or vy != ag.cmd_y:
-                self._move(ag, vx, vy)
+                if not self._deferred:
+                    self._move(ag, vx, vy)
                 ag.cmd_x, ag.cmd_y = vx, vy
         elif vx != ag.cmd_x or vy != ag.cmd_y:  # a kinematic body keeps its velocity: on change
-            self._move(ag, vx, vy)
+            if not self._deferred:
+                self._move(ag, vx, vy)
             ag.cmd_x, ag.cmd_y = vx, vy
             if vx * vx + vy * vy > 1e-12:
-                ag.heading = math.atan2(vy, vx)
+                ag.heading = _atan2(vy, vx)
 
     def _move(self, ag: AgentState, vx: float, vy: float) -> None:
         """Set ``ag``'s velocity command, m/s, world frame (the control body's velocity; past

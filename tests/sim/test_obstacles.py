@@ -282,3 +282,26 @@ def test_obstacle_index_polygon_interior_is_a_candidate():
     idx = ObstacleIndex.build([big], (0.0, 0.0, 50.0, 30.0), 2.0)
     assert point_in_ring(25.0, 15.0, big.ring)
     assert big in idx.others[idx.cell_of(25.0, 15.0)]
+
+
+def test_wall_cells_are_kept_for_the_next_world_within_a_byte_budget():
+    # the cells of walls and polygons are built once for the worlds of a session (same walls,
+    # other discs) and the cache never holds more than its budget, whatever is built
+    from ethogram.sim.obstacles import _CellCache
+
+    walls = (Segment((0.0, 0.0), (40.0, 0.0), 0.5), Polygon(((5.0, 5.0), (9.0, 5.0), (7.0, 9.0))))
+    one = ObstacleIndex.build([*walls, Disc(20.0, 20.0, 1.0)], (0.0, 0.0, 40.0, 40.0), 3.0)
+    two = ObstacleIndex.build([Disc(30.0, 10.0, 1.0), *walls], (0.0, 0.0, 40.0, 40.0), 3.0)
+    assert one.others == two.others and any(one.others)
+    cache = _CellCache(150_000)
+    grids = [(0.0, 0.0, 3.0, 1.5, n, n) for n in (30, 60, 90, 120, 150)]
+    first = cache.cells(walls, grids[0])
+    assert cache.cells(walls, grids[0]) is first  # a hit
+    for g in grids:
+        cells = cache.cells(walls, g)
+        assert len(cells) == g[4] * g[5]
+        assert cache.size <= cache.limit
+        assert cache.size == sum(size for _, size in cache.entries.values())
+    assert (walls, grids[0]) not in cache.entries  # the oldest went first
+    assert (walls, grids[-1]) not in cache.entries  # too large alone: not kept
+    assert (walls, grids[-2]) in cache.entries
