@@ -99,9 +99,11 @@ def evaluate_learners(
         name: {a: Evaluation([], [], [], [], [], []) for a in L.agents}
         for name, L in learners.items()
     }
+    plan = None  # what every seed's runtime works out from the mission alone, once
     for s in seeds:
         frozen = {name: L.frozen() for name, L in learners.items()}
-        rt = Runtime(mission, s, choose=partial(_choose, frozen))
+        rt = Runtime(mission, s, choose=partial(_choose, frozen), plan=plan)
+        plan = rt.plan
         for L in frozen.values():
             L.begin(None, learning=False)
         result = rt.run(episode=0, ticks=ticks)

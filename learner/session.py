@@ -291,6 +291,17 @@ class LearnResult:
         }
 
 
+def _copied(data: Any) -> Any:
+    """A deep copy of JSON-ready data (dicts, lists and tuples, scalars), tuples as lists as a
+    JSON round trip gives them back: the learners' state before a scenario, to go back to if
+    the scenario is interrupted (the round trip took ten times as long, every scenario)."""
+    if isinstance(data, dict):
+        return {k: _copied(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_copied(v) for v in data]
+    return data
+
+
 def _cell(schedules: dict[str, float], name: str) -> str:
     """A schedule's metrics.csv cell (blank for a seat whose learner has no such number)."""
     v = schedules.get(name)
@@ -629,7 +640,7 @@ class Session:
     def _run(self, progress: Any, recorder: Any) -> LearnResult:
         t0 = time.perf_counter()
         for k in range(self.ran, self.scenarios):
-            before = json.loads(json.dumps(self._state()))
+            before = _copied(self._state())
             obs = recorder.observer(k) if recorder is not None else None
             try:
                 result = self.run_scenario(k, observer=obs)

@@ -260,6 +260,7 @@ class _Plan:
 
     def __init__(self, model: Any) -> None:
         self.model = model
+        self._reach: float | None = None
         self._needs: dict[tuple[str, bool], tuple[set[str], set[str]]] = {}
         self._salts: dict[tuple[str | int, ...], int] = {}
         self._members: dict[str, list[Any]] = {}
@@ -269,6 +270,13 @@ class _Plan:
         for name, spec in self.learners.items():
             for a in spec.agents:
                 self._of[a] = (*self._of.get(a, ()), name)
+
+    @property
+    def reach(self) -> float:
+        """:func:`obstacle_reach` of the model."""
+        if self._reach is None:
+            self._reach = obstacle_reach(self.model)
+        return self._reach
 
     def learners_of(self, agent: str) -> tuple[str, ...]:
         """The learners ``agent`` is one of the agents of."""
@@ -507,16 +515,28 @@ class Runtime:
     learner that no state names are driven whole by their coordinators, and states that hand
     their choice to a learner run theirs. Without it every agent runs its FSA as drawn, and a
     state that hands its choice to a learner is an error (:class:`NeedsLearner`).
+
+    ``plan``: another runtime's :attr:`plan` of the same mission (what its builders work out
+    from the mission alone, whatever the seed), so that runtimes of many seeds of one mission
+    (a session's evaluation) work it out once.
     """
 
     def __init__(
-        self, mission: Mission, seed: int | None = None, choose: Choose | None = None
+        self,
+        mission: Mission,
+        seed: int | None = None,
+        choose: Choose | None = None,
+        *,
+        plan: _Plan | None = None,
     ) -> None:
         model = mission.model
         self.mission = mission
         self.seed = int(model.seed if seed is None else seed)
+        #: What the builders work out from the mission alone (see ``plan`` above).
+        self.plan = plan if plan is not None and plan.model is model else _Plan(model)
+        plan = self.plan
         try:
-            self.spec = world_spec(model, self.seed, obstacle_reach(model))
+            self.spec = world_spec(model, self.seed, plan.reach)
             self.world: WorldPort = make_world(model.world.backend, self.spec, self.seed)
         except (CoverageError, PlacementError) as e:
             # Validation built the world with the mission's seed; another seed can jam.
@@ -527,7 +547,6 @@ class Runtime:
             raise MissionSchemaError([d]) from None
         places = dict(self.spec.places)
         roads = {r.name: r for r in self.spec.roads}
-        plan = _Plan(model)
         self.builders = {
             name: _Builder(model, name, places, roads, plan, choose) for name in model.agents
         }
