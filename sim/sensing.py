@@ -99,10 +99,10 @@ class AgentGrid:
         where = self.where
         blocks = self.blocks
         c = self.cell
-        for i, x in enumerate(xs):
+        for i, (x, y) in enumerate(zip(xs, ys, strict=True)):
             old = where[i]
             if x == x:  # alive
-                key = (int(x // c) << 32) + int(ys[i] // c)
+                key = (int(x // c) << 32) + int(y // c)
                 if key == old:
                     continue
                 cell = cells.get(key)

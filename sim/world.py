@@ -78,7 +78,7 @@ def _body_calls() -> tuple[Callable[[Any], Any], Callable[[Any], Any], Callable[
 
 
 _get_position, _get_velocity, _set_velocity = _body_calls()
-_hypot, _atan2 = math.hypot, math.atan2
+_hypot, _atan2, _INF = math.hypot, math.atan2, math.inf
 #: Whether the calls above take chipmunk's body pointer (else the pymunk Body itself).
 _RAW = _get_position is not pymunk.Body.position.fget
 
@@ -598,8 +598,13 @@ class World:
         at the next :meth:`step` (one batch write for all of them)."""
         ag = self.agents[i]
         limit = ag.spec.max_speed
-        if not _hypot(vx, vy) <= limit:  # too fast, or NaN
-            vx, vy = clip_norm(vx, vy, limit)
+        n = _hypot(vx, vy)
+        if not n <= limit:  # too fast, or NaN
+            if n < _INF:  # clip_norm's own arithmetic, without its second hypot
+                k = limit / n
+                vx, vy = vx * k, vy * k
+            else:
+                vx, vy = clip_norm(vx, vy, limit)
         drive = ag.drive
         if drive is not None:
             vx, vy = drive.steer(vx, vy, self.dt)
