@@ -41,7 +41,7 @@ from pydantic import ValidationError, create_model, model_validator
 from ethogram.assemblages.assemblage import Assemblage, Effects, effect_requests
 from ethogram.assemblages.base import SCHEMAS
 from ethogram.sim.params import BuildContext, ClassRef, Gain, Params, Targeted, param
-from ethogram.sim.registry import Registry
+from ethogram.sim.registry import Registry, current_source
 
 __all__ = [
     "ASSEMBLAGES",
@@ -68,14 +68,36 @@ class Member:
     promote: tuple[str, ...] = ()
 
 
-@dataclass(frozen=True, slots=True)
 class AssemblageKind:
-    """A registered assemblage template and its generated flat parameter model."""
+    """A registered assemblage template and its generated flat parameter model.
 
-    name: str
-    doc: str
-    members: tuple[Member, ...]
-    params: type[Params]
+    ``params`` is made from the members' schemas when it is first needed (``make()``): a
+    command pays for the models of the templates its mission uses, not the whole library's.
+    A plugin's template makes it as it registers, so its mistakes show when it loads."""
+
+    __slots__ = ("_made", "_make", "doc", "members", "name")
+
+    def __init__(
+        self, name: str, doc: str, members: tuple[Member, ...], make: Callable[[], type[Params]]
+    ) -> None:
+        self.name = name
+        self.doc = doc
+        self.members = members
+        self._make = make
+        self._made: type[Params] | None = None
+
+    def __repr__(self) -> str:
+        return f"AssemblageKind({self.name!r}, members={[m.schema for m in self.members]})"
+
+    @property
+    def params(self) -> type[Params]:
+        """The flat parameter model: each member's ``<prefix>_gain``, its parameters under
+        their keys, and the :class:`~ethogram.assemblages.assemblage.Effects` keys."""
+        if self._made is None:
+            made = self._make()
+            if self._made is None:  # another thread may have made it meanwhile: one model
+                self._made = made
+        return self._made
 
     @property
     def summary(self) -> str:
@@ -83,7 +105,7 @@ class AssemblageKind:
 
     def member_params(self, pr: Params) -> list[tuple[Member, Params, float]]:
         """Each member with its schema's validated parameters and its gain, from flat params."""
-        values = pr.model_dump(by_alias=False)
+        values = dict(pr)  # the fields by name, as they are (a dump would compile a serializer)
         out = []
         for m in self.members:
             schema = SCHEMAS.get(m.schema)
@@ -156,6 +178,29 @@ def assemblage_kind(
     ``effect_defaults`` changes the defaults of :class:`Effects` keys (Terminate's ``end_agent``);
     ``required`` makes keys mandatory, as ``{key: (type, description)}``.
     """
+    members = tuple(members)
+    made: list[AssemblageKind] = []
+
+    def make() -> type[Params]:
+        return _flat_model(name, doc, members, made[0], effect_defaults, required)
+
+    kind = AssemblageKind(name, inspect.cleandoc(doc), members, make)
+    made.append(kind)
+    ASSEMBLAGES.register(name, kind, source=source)
+    if (source or current_source()) != "ethogram":
+        kind.params  # noqa: B018  (a plugin's model now: its mistakes show as it loads)
+    return kind
+
+
+def _flat_model(
+    name: str,
+    doc: str,
+    members: Sequence[Member],
+    kind: AssemblageKind,
+    effect_defaults: Mapping[str, Any] | None,
+    required: Mapping[str, Any] | None,
+) -> type[Params]:
+    """The flat parameter model of the template ``kind`` (see :func:`assemblage_kind`)."""
     targeted = any(issubclass(SCHEMAS.get(m.schema).params, Targeted) for m in members)
     fields: dict[str, Any] = {}
     for m in members:
@@ -184,28 +229,23 @@ def assemblage_kind(
     for key, (typ, desc) in (required or {}).items():
         fields[key] = (typ, param(..., desc))
     base = _TargetedEffects if targeted else Effects
-    made: list[AssemblageKind] = []
 
     def _members_valid(pr: Params) -> Params:
         # A member schema's own cross-field rules (avoid_past's radius against its cells) hold
         # for the flat parameters too: checked when the file is, not when the run is built.
         try:
-            made[0].member_params(pr)
+            kind.member_params(pr)
         except ValidationError as e:
             raise ValueError("; ".join(_plain(err) for err in e.errors())) from None
         return pr
 
-    model = create_model(
+    return create_model(
         f"{name}Params",
         __base__=base,
         __doc__=doc,
         __validators__={"_members_valid": model_validator(mode="after")(_members_valid)},
         **fields,
     )
-    kind = AssemblageKind(name, inspect.cleandoc(doc), tuple(members), model)
-    made.append(kind)
-    ASSEMBLAGES.register(name, kind, source=source)
-    return kind
 
 
 def _plain(err: Any) -> str:

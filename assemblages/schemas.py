@@ -17,6 +17,7 @@ pointing from the obstacle's nearest point through the agent, summed over everyt
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Annotated, Any, Literal
 
@@ -470,10 +471,13 @@ def _first_clear(mask: int) -> tuple[float, float] | None:
     return None
 
 
-#: ``_arc(lo, hi)`` at ``lo * 12 + hi``, and ``_first_clear`` of every mask: tables, so the
-#: schema's tick is a few lookups.
-_ARCS = tuple(_arc(lo, hi) for lo in range(_SECTORS) for hi in range(_SECTORS))
-_FIRST_CLEAR = tuple(_first_clear(m) for m in range(1 << _SECTORS))
+@functools.cache
+def _free_space_tables() -> tuple[tuple[int, ...], tuple[tuple[float, float] | None, ...]]:
+    """``_arc(lo, hi)`` at ``lo * 12 + hi``, and ``_first_clear`` of every mask: tables, so the
+    schema's tick is a few lookups; made when the first move_to_free_space is built (4,096
+    masks: a few milliseconds a command without the schema does not pay)."""
+    arcs = tuple(_arc(lo, hi) for lo in range(_SECTORS) for hi in range(_SECTORS))
+    return arcs, tuple(_first_clear(m) for m in range(1 << _SECTORS))
 
 
 @motor_schema("move_to_free_space", FreeSpaceParams, reach=lambda pr: pr.probe)
@@ -490,7 +494,7 @@ def move_to_free_space(pr: FreeSpaceParams, ctx: BuildContext) -> SchemaFn:
     width = _SECTOR
     half_width = width / 2
     atan2, asin, cos, sin = math.atan2, math.asin, math.cos, math.sin
-    arcs, first_clear = _ARCS, _FIRST_CLEAR
+    arcs, first_clear = _free_space_tables()
 
     def f(p: Percept) -> Vector:
         px, py, rad, h = p.x, p.y, p.radius, p.heading

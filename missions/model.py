@@ -9,7 +9,8 @@ registries.
 Units: metres, seconds, metres per second; angles in degrees.
 """
 
-from __future__ import annotations
+# No ``from __future__ import annotations`` here: the models' annotations are objects as the
+# classes are made, so pydantic has no strings to compile and evaluate for each field at import.
 
 import functools
 import math
@@ -251,7 +252,7 @@ class ObjectsModel(Strict):
         return FieldModel._box(v) if v is not None else v
 
     @model_validator(mode="after")
-    def _placement(self) -> ObjectsModel:
+    def _placement(self) -> "ObjectsModel":
         if (self.at is None) == (self.count is None):
             raise ValueError("give either 'at' (positions) or 'count' with 'region'")
         if self.count is not None and self.region is None:

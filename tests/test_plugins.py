@@ -200,6 +200,41 @@ def test_a_missing_plugin_module(orbit: Path) -> None:
     assert "Traceback" not in r.stderr
 
 
+def test_a_plugins_broken_assemblage_fails_as_the_plugin_loads(tmp_path: Path) -> None:
+    """A built-in template makes its flat parameter model on first use; a plugin's makes it
+    as it registers, so a template naming no known schema is the plugin's error at once."""
+    (tmp_path / "broken_template.py").write_text(
+        "from ethogram.assemblages import Member, assemblage_kind\n"
+        "assemblage_kind('Hover', 'Hover in place.', [Member('no_such_schema', 'hover', 1.0)])\n"
+    )
+    r = ethogram(
+        None,
+        "--plugin",
+        "broken_template",
+        "validate",
+        "intercept",
+        cwd=tmp_path,
+        extra=str(tmp_path),
+    )
+    assert r.returncode == 2, r.stderr
+    assert "--plugin broken_template: failed to load" in r.stderr and "no_such_schema" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_a_mission_makes_the_models_of_the_templates_it_uses_only(tmp_path: Path) -> None:
+    code = (
+        "import ethogram\n"
+        "from ethogram.assemblages import ASSEMBLAGES\n"
+        "ethogram.load('intercept')\n"
+        "print(sorted(n for n, k in ASSEMBLAGES.items() if k._made is not None))\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=HANG_S
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split("\n")[0] == "['FollowRoad', 'Intercept', 'Stop', 'Terminate']"
+
+
 @pytest.mark.slow
 def test_a_resumed_session_loads_the_plugins_it_was_started_with(tmp_path: Path) -> None:
     from ethogram.missions.loader import bundled_path
