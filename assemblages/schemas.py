@@ -181,9 +181,12 @@ def avoid_agents(pr: AvoidAgentsParams, ctx: BuildContext) -> SchemaFn:
     outer = margin + sphere
 
     def f(p: Percept) -> Vector:
+        sensed = p.sensed
+        if not sensed:  # alone: most ticks of a sparse crowd
+            return ZERO
         px, py, rad = p.x, p.y, p.radius
         sx = sy = 0.0
-        for s in p.sensed.values():
+        for s in sensed.values():
             if kind is not None and s.kind != kind:
                 continue
             d = s.distance

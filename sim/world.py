@@ -348,7 +348,8 @@ class World:
                 )
         #: Each agent that has a sensor, with it, in file order.
         self._observers = [(ag, ag.sensor) for ag in self.agents if ag.sensor is not None]
-        #: Whether :meth:`_read_poses` keeps :attr:`xs`, :attr:`ys` itself (this world's does).
+        #: Whether :meth:`_read_poses` keeps :attr:`xs`, :attr:`ys` and the Percepts' ``x, y``
+        #: itself (this world's does).
         self._gathered = type(self)._read_poses is World._read_poses
         ranges = [a.sensor.range for a in spec.agents if a.sensor is not None]
         #: Where the agents are this tick, for the sensors (cells as wide as the shortest range).
@@ -483,8 +484,8 @@ class World:
         self._sense()
 
     def _read_poses(self) -> None:
-        """Every live agent's position into ``x, y``, :attr:`xs`, :attr:`ys` and its odometer:
-        one pymunk read each, or one batch read for all past SCAN_ALL agents."""
+        """Every live agent's position into ``x, y``, its Percept's, :attr:`xs`, :attr:`ys` and
+        its odometer: one pymunk read each, or one batch read for all past SCAN_ALL agents."""
         agents = self.agents
         hypot = math.hypot
         inf = math.inf
@@ -499,10 +500,10 @@ class World:
                     d = hypot(x - ag.x, y - ag.y)
                     if not d < inf:  # a NaN or an infinite position: stop before anything uses it
                         raise self._diverged(ag, x, y)
-                    ag.percept.odometer += d
-                    ag.x, ag.y = x, y
-                    xs[ag.index] = x
-                    ys[ag.index] = y
+                    p = ag.percept
+                    p.odometer += d
+                    ag.x = p.x = xs[ag.index] = x
+                    ag.y = p.y = ys[ag.index] = y
             return
         slots = self._slots
         if slots is None:
@@ -515,10 +516,10 @@ class World:
             d = hypot(x - ag.x, y - ag.y)
             if not d < inf:
                 raise self._diverged(ag, x, y)
-            ag.percept.odometer += d
-            ag.x, ag.y = x, y
-            xs[i] = x
-            ys[i] = y
+            p = ag.percept
+            p.odometer += d
+            ag.x = p.x = xs[i] = x
+            ag.y = p.y = ys[i] = y
 
     def _body_slots(self) -> list[tuple[int, int, AgentState]]:
         """Where each live agent's body is in a batch read of the space's bodies (and, in
@@ -568,8 +569,9 @@ class World:
         """Agent ``i``'s Percept for this tick (call after :meth:`begin_tick`)."""
         ag = self.agents[i]
         p = ag.percept
-        p.x = ag.x
-        p.y = ag.y
+        if not self._gathered:  # this world's _read_poses set them already
+            p.x = ag.x
+            p.y = ag.y
         p.tick = self.tick
         p.stamp = self.stamp
         p.t = self.tick * self.dt
