@@ -26,8 +26,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator, WithJsonSchema, model_validator
 from pydantic_core import PydanticCustomError
 
+from ethogram.sim.percept import Percept
+
 if TYPE_CHECKING:
-    from ethogram.sim.percept import Percept, Sensed
+    from ethogram.sim.percept import Sensed
     from ethogram.sim.roads import Road
 
 __all__ = [
@@ -213,16 +215,15 @@ class Targeted(Params):
             raise ValueError(f"give exactly one of 'target' (a name) and 'class', found {found}")
         return self
 
-    def selector(self) -> Callable[[Percept], Sensed | None]:
-        """What these parameters pick, as a function of a Percept: ``p.lookup(target)`` or
-        ``p.closest(class)`` (a Python function: CPython runs a call to it from a schema or a
-        trigger in the caller's loop, where a C callable such as ``operator.methodcaller``
-        would enter the interpreter anew on every call)."""
-        target, kind = self.target, self.class_
-        if target is not None:
-            return lambda p: p.lookup(target)
-        assert kind is not None
-        return lambda p: p.closest(kind)
+    def selector(self) -> tuple[Callable[[Percept, str], Sensed | None], str]:
+        """What these parameters pick, as ``(pick, key)``: ``pick(p, key)`` is the sensed thing
+        of Percept ``p``, :meth:`Percept.lookup` of the target's name or :meth:`Percept.closest`
+        of the class. (The Percept's own functions, so that a trigger or a schema calling it
+        every tick runs straight into them, without a function of its own around them.)"""
+        if self.target is not None:
+            return Percept.lookup, self.target
+        assert self.class_ is not None
+        return Percept.closest, self.class_
 
 
 @dataclass(frozen=True, slots=True)

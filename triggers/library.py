@@ -149,14 +149,15 @@ class DetectParams(_TargetedParams):
 
 
 class _Detect(Trigger):
-    __slots__ = ("negate", "range", "select")
+    __slots__ = ("key", "negate", "pick", "range")
 
-    def __init__(self, select, rng: float | None, negate: bool) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, pr: Targeted, rng: float | None, negate: bool) -> None:
         super().__init__()
-        self.select, self.range, self.negate = select, rng, negate
+        self.pick, self.key = pr.selector()
+        self.range, self.negate = rng, negate
 
     def evaluate(self, p: Percept) -> bool:
-        s: Sensed | None = self.select(p)
+        s: Sensed | None = self.pick(p, self.key)
         seen = s is not None and (self.range is None or s.distance <= self.range)
         return seen != self.negate
 
@@ -168,13 +169,13 @@ def detect(pr: DetectParams, ctx: BuildContext) -> Trigger:
     ``range`` (m, default the sensor's) narrows it. Sensor dropouts make it flicker false and ghost
     readings true: add ``debounce`` where that matters.
     """
-    return _Detect(pr.selector(), pr.range, negate=False)
+    return _Detect(pr, pr.range, negate=False)
 
 
 @trigger("NotDetected", DetectParams)
 def not_detected(pr: DetectParams, ctx: BuildContext) -> Trigger:
     """True when the sensor does not report ``target`` (or anything of ``class``) this tick."""
-    return _Detect(pr.selector(), pr.range, negate=True)
+    return _Detect(pr, pr.range, negate=True)
 
 
 # -- Near ---------------------------------------------------------------------------------------
@@ -183,14 +184,15 @@ class NearParams(_TargetedParams):
 
 
 class _Near(Trigger):
-    __slots__ = ("distance", "select")
+    __slots__ = ("distance", "key", "pick")
 
-    def __init__(self, select, distance: float) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, pr: Targeted, distance: float) -> None:
         super().__init__()
-        self.select, self.distance = select, distance
+        self.pick, self.key = pr.selector()
+        self.distance = distance
 
     def evaluate(self, p: Percept) -> bool:
-        s = self.select(p)
+        s = self.pick(p, self.key)
         return s is not None and s.distance <= self.distance
 
 
@@ -201,7 +203,7 @@ def near(pr: NearParams, ctx: BuildContext) -> Trigger:
     The distance is between centres, from the sensed (possibly noisy) position; default 1.0 m. The
     paper's NEAR is ``Near`` with the detonation range.
     """
-    return _Near(pr.selector(), pr.distance)
+    return _Near(pr, pr.distance)
 
 
 # -- NearPlace ----------------------------------------------------------------------------------
@@ -211,14 +213,15 @@ class NearPlaceParams(_TargetedParams):
 
 
 class _NearPlace(Trigger):
-    __slots__ = ("distance", "px", "py", "select")
+    __slots__ = ("distance", "key", "pick", "px", "py")
 
-    def __init__(self, select, px: float, py: float, distance: float) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, pr: Targeted, px: float, py: float, distance: float) -> None:
         super().__init__()
-        self.select, self.px, self.py, self.distance = select, px, py, distance
+        self.pick, self.key = pr.selector()
+        self.px, self.py, self.distance = px, py, distance
 
     def evaluate(self, p: Percept) -> bool:
-        s = self.select(p)
+        s = self.pick(p, self.key)
         return s is not None and _hypot(s.x - self.px, s.y - self.py) <= self.distance
 
 
@@ -232,7 +235,7 @@ def near_place(pr: NearPlaceParams, ctx: BuildContext) -> Trigger:
     zone, a can already at the depot. Pair it with ``AtGoal`` for where the agent itself is.
     """
     px, py = ctx.point(pr.place)
-    return _NearPlace(pr.selector(), px, py, pr.distance)
+    return _NearPlace(pr, px, py, pr.distance)
 
 
 # -- CanIntercept -------------------------------------------------------------------------------
@@ -257,23 +260,33 @@ class CanInterceptParams(_TargetedParams):
 
 
 class _CanIntercept(Trigger):
-    __slots__ = ("at_rest", "held", "horizon", "method", "min_speed", "nearest", "select", "speed")
+    __slots__ = (
+        "at_rest",
+        "held",
+        "horizon",
+        "key",
+        "method",
+        "min_speed",
+        "nearest",
+        "pick",
+        "speed",
+    )
 
     @property
     def stateful(self) -> bool:  # type: ignore[override]
         # Holding a value needs every tick's reading, wherever the trigger is used.
         return self.at_rest == "hold"
 
-    def __init__(self, select, pr: CanInterceptParams) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, pr: CanInterceptParams) -> None:
         super().__init__()
-        self.select = select
+        self.pick, self.key = pr.selector()
         self.method, self.speed, self.horizon = pr.method, pr.speed, pr.horizon
         self.nearest = pr.method == "nearest_point"
         self.min_speed, self.at_rest = pr.min_speed, pr.at_rest
         self.held = False
 
     def evaluate(self, p: Percept) -> bool:
-        s = self.select(p)
+        s = self.pick(p, self.key)
         if s is None:
             self.held = False
             return False
@@ -321,7 +334,7 @@ def can_intercept(pr: CanInterceptParams, ctx: BuildContext) -> Trigger:
     the value it had when it came to rest, so the paper's mine, having caught the tank, "remains
     in state 10 or 11 until the tank is destroyed"; or ``not_interceptible``, or ``interceptible``.
     """
-    return _CanIntercept(pr.selector(), pr)
+    return _CanIntercept(pr)
 
 
 # -- Wait, Timeout ------------------------------------------------------------------------------
