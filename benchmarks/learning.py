@@ -6,7 +6,9 @@ session to its result, nothing recorded or written. The bare figure is the throu
 bare loop (one velocity set and one nearest-obstacle query per agent per tick, then a step) over
 the same world, for as many ticks as the session ran (learning and evaluation): the physics
 floor of those ticks. Both are CPU time (``time.process_time``: what other processes do on a
-shared machine counts less than in wall time).
+shared machine counts less than in wall time). As in the command's own process, what start-up
+made (the library, the mission's model) is frozen out of the garbage collector's generations
+before the sessions run (``gc.freeze``; ``--no-freeze`` leaves it in).
 
 How a run goes, against a shared machine's noise (the CPU time of the same work moves by half
 between minutes on a virtual machine whose other hyperthread is busy): one untimed session
@@ -25,6 +27,7 @@ each is the least disturbed).
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import resource
 import statistics
@@ -44,10 +47,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument(
+        "--no-freeze",
+        action="store_true",
+        help="leave start-up's objects in the garbage collector's generations (the command "
+        "freezes them before its work: gc.freeze)",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     mission = ethogram.load(args.mission, args.overrides)
     load_s = time.perf_counter() - t0
+    if not args.no_freeze:
+        # as the command's own process does once its start-up is over (ethogram/cli.py,
+        # _StartUp): what start-up made is kept out of the session's garbage collections
+        gc.freeze()
     clock = time.process_time
 
     def session() -> tuple[float, Session, LearnResult]:
@@ -90,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         "rewarded": result.rewarded,
         "max_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
         "rounds": args.rounds,
+        "frozen": not args.no_freeze,
     }
     if args.json:
         print(json.dumps(out))

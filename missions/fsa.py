@@ -156,17 +156,17 @@ class FSA:
             if st.eval_all:  # every guard, the first that holds fires
                 fired: tuple[State, str] | None = None
                 for guard, target, label in transitions:
-                    if guard(p) and fired is None:
+                    if guard.check(p) and fired is None:
                         fired = (target, label)
                 if fired is not None:
                     st = self._fire(st, fired[0], fired[1], p)
             else:
                 for guard, target, label in transitions:
-                    if guard(p):
+                    if guard.check(p):
                         st = self._fire(st, target, label, p)
                         break
         v = st.behaviour.act(p)
-        if st.end is not None and st.end(p):
+        if st.end is not None and st.end.check(p):
             p.request(
                 "end_scenario", reason=f"state {self.prefix}{st.name} ended it: {st.end_label}"
             )

@@ -58,6 +58,17 @@ class Trigger:
         self._value = v
         return v
 
+    #: ``check(p)`` is ``self(p)``, this tick's value, as a method: what the tick path calls.
+    #: (CPython 3.11 runs a method call in the caller's own interpreter loop, where calling an
+    #: instance goes through a C slot and a loop of its own: twice the cost, per guard and
+    #: tick.) Every subclass's ``check`` is its own ``__call__``, wherever that comes from.
+    check = __call__
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        if "check" not in cls.__dict__:
+            cls.check = cls.__call__  # type: ignore[method-assign]
+
     def evaluate(self, p: Percept) -> bool:
         raise NotImplementedError
 
@@ -111,7 +122,7 @@ class Not(Trigger):
         return self.child.stateful
 
     def __call__(self, p: Percept) -> bool:
-        return not self.child(p)
+        return not self.child.check(p)
 
     evaluate = __call__
 
@@ -138,8 +149,8 @@ class All(Trigger):
 
     def __call__(self, p: Percept) -> bool:
         if self._eager:
-            return all([t(p) for t in self.items])
-        return all(t(p) for t in self.items)
+            return all([t.check(p) for t in self.items])
+        return all(t.check(p) for t in self.items)
 
     evaluate = __call__
 
@@ -167,8 +178,8 @@ class Any_(Trigger):
 
     def __call__(self, p: Percept) -> bool:
         if self._eager:
-            return any([t(p) for t in self.items])
-        return any(t(p) for t in self.items)
+            return any([t.check(p) for t in self.items])
+        return any(t.check(p) for t in self.items)
 
     evaluate = __call__
 
@@ -194,7 +205,7 @@ class Debounce(Trigger):
         self.count = 0
 
     def evaluate(self, p: Percept) -> bool:
-        if self.child(p):
+        if self.child.check(p):
             self.count += 1
         else:
             self.count = 0

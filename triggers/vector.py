@@ -43,7 +43,7 @@ class TriggerVector:
         stamp = p.stamp
         for t, cached in self._items:
             if not cached:
-                v = t(p)
+                v = t.check(p)
             elif t._tick == stamp:
                 v = t._value
             else:

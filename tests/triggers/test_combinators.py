@@ -176,3 +176,29 @@ def test_debounce_filter(make_percept, tick):
     d.reset(p)
     assert d.count == 0
     assert d(p) is False
+
+
+class Inverted:
+    """A mixin whose ``__call__`` a trigger takes from outside the Trigger classes."""
+
+    def __call__(self, p):
+        return not Trigger.__call__(self, p)
+
+
+class InvertedFlag(Inverted, Flag):
+    pass
+
+
+def test_check_is_what_calling_the_trigger_gives(make_percept, tick):
+    """``t.check(p)``, the tick path's call, runs the trigger's own ``__call__`` (the cache,
+    an override, one inherited from a mixin) and answers what ``t(p)`` answers."""
+    p = make_percept()
+    cached, inverted = Flag(True), InvertedFlag(True)
+    assert cached.check(p) is True and cached.calls == 1
+    assert cached(p) is True and cached.check(p) is True and cached.calls == 1  # cached
+    assert inverted.check(p) is False and inverted(p) is False
+    for t in (Constant(True), Not(Flag(True)), All([Flag(True), Flag(False)])):
+        assert t.check(p) == t(p)
+    tick(p)
+    cached.value = False
+    assert cached.check(p) is False and cached.calls == 2
