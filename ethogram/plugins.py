@@ -26,7 +26,8 @@ plugin that cannot be imported is an error that names it. Both exit with code 2.
 from __future__ import annotations
 
 import importlib
-import importlib.metadata
+import os
+import sys
 from collections.abc import Iterable
 from types import ModuleType
 
@@ -77,6 +78,43 @@ def _load(key: str, source: str, target: str) -> None:
     _done[key] = source
 
 
+def _declared() -> bool:
+    """Whether an installed distribution may declare an entry point in :data:`GROUP`: a look
+    at the ``entry_points.txt`` of each ``*.dist-info`` and ``*.egg-info`` folder on
+    ``sys.path``, where :mod:`importlib.metadata` finds them, for the group's name. Where that
+    cannot tell (a zip on the path, a finder of distributions other than the standard one), the
+    answer is yes. A command without plugins then skips reading every distribution's metadata;
+    with one, :mod:`importlib.metadata` finds it as before."""
+    import importlib.machinery
+
+    standard = (importlib.machinery.PathFinder,)
+    for finder in sys.meta_path:
+        if hasattr(finder, "find_distributions") and finder not in standard:
+            return True
+    for entry in sys.path:
+        folder = entry or "."
+        if not os.path.isdir(folder):
+            if os.path.exists(folder):  # a zip of packages: importlib.metadata reads it
+                return True
+            continue
+        try:
+            names = os.listdir(folder)
+        except OSError:
+            continue
+        egg = folder.lower().endswith(".egg")
+        for name in names:
+            low = name.lower()
+            if not (low.endswith((".dist-info", ".egg-info")) or (egg and low == "egg-info")):
+                continue
+            try:
+                with open(os.path.join(folder, name, "entry_points.txt"), "rb") as f:
+                    if GROUP.encode() in f.read():
+                        return True
+            except OSError:
+                continue
+    return False
+
+
 def load_plugins(modules: Iterable[str] = (), *, entry_points: bool = True) -> list[str]:
     """Load the installed plugins (once) and the ``modules`` given; returns what was loaded
     now. Loading the same plugin again does nothing."""
@@ -90,7 +128,10 @@ def load_plugins(modules: Iterable[str] = (), *, entry_points: bool = True) -> l
     now = []
     if entry_points and not _entry_points_loaded:
         _entry_points_loaded = True
-        for ep in sorted(importlib.metadata.entry_points(group=GROUP), key=lambda e: e.name):
+        import importlib.metadata
+
+        found = importlib.metadata.entry_points(group=GROUP) if _declared() else ()
+        for ep in sorted(found, key=lambda e: e.name):
             key = f"entry point {ep.name}"
             if key in _done:
                 continue

@@ -405,3 +405,38 @@ def test_a_coordinator_without_a_q_table_shows_what_it_learned_everywhere(
     head = (tmp_path / "x" / "results.csv").read_text().splitlines()[0].split(",")
     assert "policy[role/r1:00]" in head and "policy[role/r2:11]" in head
     assert not [c for c in head if c.startswith('"Q[') or c.startswith("Q[")]
+
+
+def test_installed_plugins_are_looked_for_where_importlib_metadata_finds_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A command reads every distribution's metadata only when some entry_points.txt on the
+    path names the group (ethogram.plugins: _declared); where it cannot tell, it reads them."""
+    from ethogram import plugins
+
+    site = tmp_path / "site"
+    (site / "other-1.0.dist-info").mkdir(parents=True)
+    (site / "other-1.0.dist-info" / "entry_points.txt").write_text("[console_scripts]\nx = y\n")
+    (site / "plain.egg-info").write_text("Name: plain\n")  # an egg-info file: no entry points
+    monkeypatch.setattr(sys, "path", [str(site), str(tmp_path / "missing")])
+    assert not plugins._declared()
+    demo = site / "ethogram_demo-0.1.dist-info"
+    demo.mkdir()
+    (demo / "entry_points.txt").write_text('[ethogram.plugins]\ndemo = "ethogram_demo"\n')
+    assert plugins._declared()
+    demo.rename(site / "ETHOGRAM_DEMO-0.1.EGG-INFO")
+    assert plugins._declared()
+    (site / "ETHOGRAM_DEMO-0.1.EGG-INFO" / "entry_points.txt").unlink()
+    assert not plugins._declared()
+    (tmp_path / "packages.zip").write_bytes(b"")
+    monkeypatch.setattr(sys, "path", [str(site), str(tmp_path / "packages.zip")])
+    assert plugins._declared()  # a zip on the path: importlib.metadata reads it
+
+    class Finder:
+        @staticmethod
+        def find_distributions(*_a: object) -> list[object]:
+            return []
+
+    monkeypatch.setattr(sys, "path", [str(site)])
+    monkeypatch.setattr(sys, "meta_path", [*sys.meta_path, Finder])
+    assert plugins._declared()  # another finder of distributions: ask importlib.metadata
