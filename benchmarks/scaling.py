@@ -23,6 +23,15 @@ two ran back to back). Building the runtime and resetting it are timed too (CPU)
 
     python benchmarks/scaling.py                          # 1, 10, 30, 100, 300, 1000 agents
     python benchmarks/scaling.py --agents 100 1000 --rounds 7 --json
+
+With ``--instructions`` it counts instead of timing: each side runs in a process of its own
+under valgrind's cachegrind (``apt-get install valgrind``), for ``--warmup`` plus two numbers of
+ticks, and the difference gives the instructions per agent-tick, which the machine's load does
+not move (the bare side replays the framework's commands, recorded first in this process). An
+instruction of the interpreter costs more time than one of chipmunk's step, so this ratio runs
+below the timed one; it is the figure to compare two versions of the code with.
+
+    python benchmarks/scaling.py --instructions --agents 10 100 1000
 """
 
 from __future__ import annotations
@@ -30,10 +39,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import pickle
 import random
+import re
+import shutil
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import pymunk
@@ -187,6 +203,67 @@ def measure(n: int, args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def drive(side: str, n: int, ticks: int, args: argparse.Namespace, commands: str) -> None:
+    """What one cachegrind process runs: the framework (``fw``) or the bare loop (``bare``,
+    replaying the commands pickled in ``commands``) at ``n`` agents for ``ticks`` ticks after
+    a reset, as a round of :func:`measure` does."""
+    rt = Runtime(loads(scaling_mission(n, args.area, args.coverage, args.seed), "s"), args.seed)
+    if side == "bare":
+        with open(commands, "rb") as f:
+            bare_run(rt.world, pickle.load(f)[:ticks], 0)
+        return
+    reset(rt)
+    if run_ticks(rt.world, rt.controllers, ticks, end_when=rt.end_when).ticks != ticks:
+        raise SystemExit(f"{n} agents: the run ended early")
+
+
+def _cachegrind(argv: list[str]) -> int:
+    """Instructions of this script run with ``argv`` under cachegrind (same addresses, same
+    hash seed every run)."""
+    cmd = ["valgrind", "--tool=cachegrind", "--cache-sim=no", "--cachegrind-out-file=/dev/null"]
+    cmd += [sys.executable, __file__, *argv]
+    if shutil.which("setarch"):
+        cmd = ["setarch", os.uname().machine, "-R", *cmd]
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
+    m = re.search(r"I\s+refs:\s+([\d,]+)", out.stderr)
+    if m is None:
+        raise SystemExit(f"no instruction count in valgrind's output:\n{out.stderr[-2000:]}")
+    return int(m.group(1).replace(",", ""))
+
+
+def instructions(n: int, args: argparse.Namespace) -> dict[str, Any]:
+    """Instructions per agent-tick of both sides at ``n`` agents (see the module docstring)."""
+    short = args.warmup
+    long = short + max(args.min_ticks, args.agent_ticks // 3 // n)
+    rt = Runtime(loads(scaling_mission(n, args.area, args.coverage, args.seed), "s"), args.seed)
+    commands = Commands()
+    reset(rt)
+    run_ticks(rt.world, rt.controllers, long, end_when=rt.end_when, observer=commands)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "commands.pickle")
+        with open(path, "wb") as f:
+            pickle.dump(commands.ticks, f)
+        common = ["--area", str(args.area), "--coverage", str(args.coverage)]
+        common += ["--seed", str(args.seed)]
+        jobs = [
+            ["--drive", side, str(n), str(t), path, *common]
+            for side in ("fw", "bare")
+            for t in (short, long)
+        ]
+        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            fw0, fw1, bare0, bare1 = pool.map(_cachegrind, jobs)
+    fw = (fw1 - fw0) / (long - short) / n
+    bare = (bare1 - bare0) / (long - short) / n
+    return {
+        "agents": n,
+        "ticks": long - short,
+        "framework_instructions_per_agent_tick": round(fw),
+        "bare_instructions_per_agent_tick": round(bare),
+        "ratio": round(fw / bare, 2),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--agents", type=int, nargs="+", default=[1, 10, 30, 100, 300, 1000])
@@ -198,7 +275,35 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument(
+        "--instructions", action="store_true", help="count instructions under cachegrind"
+    )
+    ap.add_argument("--drive", nargs=4, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.drive:
+        side, n, ticks, path = args.drive
+        drive(side, int(n), int(ticks), args, path)
+        return 0
+    if args.instructions:
+        if shutil.which("valgrind") is None:
+            raise SystemExit("--instructions needs valgrind: apt-get install valgrind")
+        if not args.json:
+            print(
+                "wander/avoid, instructions per agent-tick under cachegrind (the difference "
+                f"between {args.warmup} ticks and more)\n"
+            )
+            print(f"{'agents':>7} {'ticks':>6} {'framework':>10} {'bare':>8} {'ratio':>6}")
+        for n in args.agents:
+            row = instructions(n, args)
+            if args.json:
+                print(json.dumps(row), flush=True)
+            else:
+                print(
+                    f"{n:>7} {row['ticks']:>6} {row['framework_instructions_per_agent_tick']:>10,}"
+                    f" {row['bare_instructions_per_agent_tick']:>8,} {row['ratio']:>5.2f}x",
+                    flush=True,
+                )
+        return 0
     rows = []
     if not args.json:
         print(
