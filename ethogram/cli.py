@@ -7,13 +7,14 @@ that does not fit); 1 an internal fault (one line; ``--debug`` shows the traceba
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import errno
 import gc
 import json
 import sys
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -521,6 +522,20 @@ class _StartUp:
         cls.paused = True
 
     @classmethod
+    @contextlib.contextmanager
+    def collecting(cls) -> Iterator[None]:
+        """The collector on inside the block: a process forked there (a recording's writer,
+        which runs as long as the command) keeps the collector as its parent has it."""
+        if not cls.paused:
+            yield
+            return
+        gc.enable()
+        try:
+            yield
+        finally:
+            gc.disable()
+
+    @classmethod
     def over(cls) -> None:
         if cls.paused:
             cls.paused = False
@@ -625,11 +640,14 @@ def _serve_until_interrupted(rec: Any) -> None:
 
 
 def _prestart_writer(args: argparse.Namespace) -> None:
-    """A recording is coming: let its writer process import rerun while the mission loads."""
+    """A recording is coming: let its writer process import rerun while the mission loads. The
+    writer is forked now, during start-up, and a child keeps the collector as its parent had it:
+    the collector runs while it forks (see _StartUp.collecting)."""
     if not args.no_record or args.view or args.serve:
         from ethogram.streams import prestart
 
-        prestart()
+        with _StartUp.collecting():
+            prestart()
 
 
 def _written(rec: Any) -> str | None:

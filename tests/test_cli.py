@@ -340,6 +340,31 @@ def test_the_collector_runs_again_before_a_command_works(tmp_path: Path, argv, w
     assert p.stdout.split() == ["True", "True"]
 
 
+def test_a_recordings_writer_forked_during_start_up_runs_its_collector(tmp_path: Path) -> None:
+    """The recording's writer process is forked while the command starts (streams.prestart),
+    when the collector is paused; a child keeps its parent's collector state, and the writer
+    runs as long as the command: it must have its collector on."""
+    code = (
+        "import gc, sys\n"
+        "import ethogram.streams as streams\n"
+        "write = streams._write\n"
+        "def _write(*a):\n"
+        "    with open('writer-gc.txt', 'w') as f:\n"
+        "        f.write(str(gc.isenabled()))\n"
+        "    return write(*a)\n"
+        "streams._write = _write\n"
+        "from ethogram.cli import main\n"
+        "sys.argv = ['ethogram', 'run', 'intercept', '--ticks', '5', '--record', 'r.rrd']\n"
+        "sys.exit(main())\n"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=HANG_S
+    )
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "writer-gc.txt").read_text() == "True"
+    assert (tmp_path / "r.rrd").is_file()
+
+
 def test_main_given_argv_leaves_the_callers_collector_alone() -> None:
     import gc
 
