@@ -153,6 +153,42 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_result(tmp_path: P
         assert (out / name).read_text() == (other / name).read_text(), name
 
 
+class _CrashInside:
+    """A recorder whose observer of scenario ``k`` raises at tick 30 (the scenario's decisions at
+    ticks 10 and 20 have updated the table by then)."""
+
+    def __init__(self, k: int) -> None:
+        self.k = k
+
+    def observer(self, k: int) -> _CrashInside | None:
+        return self if k == self.k else None
+
+    def on_tick(self, world) -> None:  # type: ignore[no-untyped-def]
+        if world.tick == 30:
+            raise Crash
+
+    def after(self, k, row, result, replayed) -> None:  # type: ignore[no-untyped-def]
+        pass
+
+
+def test_a_scenario_interrupted_inside_leaves_the_learners_as_before_it(kit) -> None:
+    """What a scenario cut short did to the tables and schedules is undone (the learners' state
+    before it, kept as a copy, is put back), so a checkpoint taken then resumes to the
+    uninterrupted result."""
+    m = kit.mini()
+    s = kit.session(m, seed=4, scenarios=10)
+    with pytest.raises(Crash):
+        s.run(recorder=_CrashInside(6))
+    before = kit.session(m, seed=4, scenarios=6)
+    before.run()
+    assert s.ran == 6
+    assert s._state() == before._state()
+    assert s.learner.q.rows == before.learner.q.rows
+    whole = kit.session(m, seed=4, scenarios=10)
+    whole.run()
+    assert s.run().q == whole.result().q
+
+
 def test_resume_extends_a_finished_session(tmp_path: Path, kit) -> None:
     m = kit.mini()
     Session(m, 2, scenarios=10, ticks=40, out=tmp_path / "a").run()
