@@ -150,6 +150,9 @@ class LearnResult:
     matches: list[str] = field(default_factory=list)
     visits: list[int] = field(default_factory=list)
     wall_time: float = 0.0
+    #: CPU seconds of this process over the same stretch as ``wall_time`` (the scenarios and the
+    #: evaluation of this run of the session: ``time.process_time``).
+    cpu_time: float = 0.0
     #: The greedy policy on fresh scenarios (None: not evaluated).
     evaluation: Evaluation | None = None
     warnings: list[LearnWarning] = field(default_factory=list)
@@ -213,6 +216,7 @@ class LearnResult:
             "warnings": [str(w) for w in self.warnings],
             "out": str(self.out) if self.out is not None else None,
             "wall_time": round(self.wall_time, 3),
+            "cpu_time": round(self.cpu_time, 3),
         }
 
     def by_learner(self) -> dict[str, list[LearnResult]]:
@@ -247,7 +251,7 @@ class LearnResult:
             for i in range(n)
         ]
         d = first.seat_dict()
-        for k in ("mission", "seed", "out", "wall_time"):
+        for k in ("mission", "seed", "out", "wall_time", "cpu_time"):
             d.pop(k)
         d["converged_at"] = convergence(changes)
         d["rewarded"] = rewarded
@@ -268,7 +272,16 @@ class LearnResult:
         d["agents"] = []
         for r in seats:
             a = r.seat_dict()
-            for k in ("mission", "seed", "out", "wall_time", "scenarios", "triggers", "actions"):
+            for k in (
+                "mission",
+                "seed",
+                "out",
+                "wall_time",
+                "cpu_time",
+                "scenarios",
+                "triggers",
+                "actions",
+            ):
                 a.pop(k)
             d["agents"].append({"agent": r.agent, **a})
         return d
@@ -288,6 +301,7 @@ class LearnResult:
             "warnings": [f"{n}: {w}" for n, d in learners.items() for w in d["warnings"]],
             "out": str(self.out) if self.out is not None else None,
             "wall_time": round(self.wall_time, 3),
+            "cpu_time": round(self.cpu_time, 3),
         }
 
 
@@ -638,7 +652,7 @@ class Session:
             return self._run(progress, recorder)
 
     def _run(self, progress: Any, recorder: Any) -> LearnResult:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for k in range(self.ran, self.scenarios):
             before = _copied(self._state())
             obs = recorder.observer(k) if recorder is not None else None
@@ -657,7 +671,7 @@ class Session:
                 self.checkpoint()
         if self.evaluate_scenarios:
             self.evaluate(self.evaluate_scenarios)
-        res = self.result(time.perf_counter() - t0)
+        res = self.result(time.perf_counter() - t0, time.process_time() - c0)
         self.save(res)
         return res
 
@@ -672,7 +686,7 @@ class Session:
             seat.evaluation = evals[seat.learner.name][seat.agent]
         return self.seats[0].evaluation  # type: ignore[return-value]
 
-    def seat_result(self, seat: Seat, wall: float = 0.0) -> LearnResult:
+    def seat_result(self, seat: Seat, wall: float = 0.0, cpu: float = 0.0) -> LearnResult:
         """One seat's result: what a session of today's files returns (read from its
         learner's ``learned`` and ``policy``, whatever its kind)."""
         learner = seat.learner
@@ -711,6 +725,7 @@ class Session:
             matches=matches,
             visits=list(seat.visits),
             wall_time=wall,
+            cpu_time=cpu,
             evaluation=seat.evaluation,
             warnings=seat.warnings(),
             updates=got.updates,
@@ -720,10 +735,10 @@ class Session:
             exportable=pol is not None,
         )
 
-    def result(self, wall: float = 0.0) -> LearnResult:
+    def result(self, wall: float = 0.0, cpu: float = 0.0) -> LearnResult:
         """The session's result: the first seat's (the only one for today's files), with every
         seat's in ``seats`` and the learners' summaries in ``learners``."""
-        seats = [self.seat_result(seat, wall) for seat in self.seats]
+        seats = [self.seat_result(seat, wall, cpu) for seat in self.seats]
         res = seats[0]
         res.seats = seats
         # policy.yaml holds every learned choice, or is not written
