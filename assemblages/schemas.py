@@ -476,8 +476,8 @@ def _first_clear(mask: int) -> tuple[float, float] | None:
 
 @functools.cache
 def _free_space_tables() -> tuple[tuple[int, ...], tuple[tuple[float, float] | None, ...]]:
-    """``_arc(lo, hi)`` at ``lo * 12 + hi``, and ``_first_clear`` of every mask: tables, so the
-    schema's tick is a few lookups; made when the first move_to_free_space is built (4,096
+    """``_arc(lo, hi)`` at ``lo * _SECTORS + hi``, and ``_first_clear`` of every mask: tables,
+    so the schema's tick is a few lookups; made when the first move_to_free_space is built (4,096
     masks: a few milliseconds a command without the schema does not pay)."""
     arcs = tuple(_arc(lo, hi) for lo in range(_SECTORS) for hi in range(_SECTORS))
     return arcs, tuple(_first_clear(m) for m in range(1 << _SECTORS))
@@ -507,9 +507,9 @@ def move_to_free_space(pr: FreeSpaceParams, ctx: BuildContext) -> SchemaFn:
                 continue
             rel = (atan2(qy - py, qx - px) - h) % _TWO_PI
             half = asin(min(1.0, rad / d))
-            lo = int(((rel - half + half_width) % _TWO_PI) // width) % 12
-            hi = int(((rel + half + half_width) % _TWO_PI) // width) % 12
-            blocked |= arcs[lo * 12 + hi]
+            lo = int(((rel - half + half_width) % _TWO_PI) // width) % _SECTORS
+            hi = int(((rel + half + half_width) % _TWO_PI) // width) % _SECTORS
+            blocked |= arcs[lo * _SECTORS + hi]
         if not blocked:
             return (cos(h), sin(h))
         clear = first_clear[blocked]
