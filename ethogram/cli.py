@@ -565,6 +565,17 @@ def _print_warnings(m: Any) -> None:
         print(w, file=sys.stderr)
 
 
+def _warning_first(start: Callable[[Any], None]) -> Callable[[Any], None]:
+    """``start`` for a resumed session or experiment, whose mission only its checkpoint names:
+    its warnings first, as a command that loads the mission itself prints them."""
+
+    def started(work: Any) -> None:
+        _print_warnings(work.mission)
+        start(work)
+
+    return started
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     from ethogram.missions.errors import MissionError
     from ethogram.report import mission_summary
@@ -818,7 +829,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
         "record": rec if rec is not None else False,
         "record_scenarios": args.record_scenarios,
         "evaluate": args.evaluate,
-        "started": progress.start,
+        "started": _warning_first(progress.start) if args.resume else progress.start,
     }
     if args.resume is not None:  # the API refuses the settings the checkpoint fixes
         given = {
@@ -1040,7 +1051,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             out=out,
             resume=args.resume,
             progress=progress,
-            started=progress.start,
+            started=_warning_first(progress.start) if args.resume else progress.start,
             outputs=True,
             record=args.record,
         )

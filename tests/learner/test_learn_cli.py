@@ -110,6 +110,22 @@ def test_resume_extends_with_scenarios(kit, tmp_path: Path) -> None:
     assert (tmp_path / "a" / "q.json").read_text() == (tmp_path / "b" / "q.json").read_text()
 
 
+def test_resume_prints_the_missions_warnings(kit, tmp_path: Path) -> None:
+    """A resumed session's mission comes from its checkpoint: its warnings are printed as
+    when the session started."""
+    text = kit.mini_text().replace(
+        "  STAY: {use: Stop}\n", "  STAY: {use: Stop}\n  SPARE: {use: Stop}\n"
+    )
+    (tmp_path / "mini.yaml").write_text(text)
+    warning = "warning: assemblages.SPARE: the assemblage is never used"
+    r = run(kit, tmp_path, "mini.yaml", "--scenarios", "3", "--ticks", "40", "--out", "a")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count(warning) == 1, r.stderr
+    r = run(kit, tmp_path, "--resume", "a", "--scenarios", "5", "--no-record")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count(warning) == 1, r.stderr
+
+
 @pytest.fixture(scope="module")
 def small_session(kit, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A folder holding a finished 3-scenario session, as ``s`` under the returned cwd."""
