@@ -67,6 +67,7 @@ class State:
     """One state of a built FSA."""
 
     __slots__ = (
+        "_guards",
         "behaviour",
         "end",
         "end_label",
@@ -85,6 +86,10 @@ class State:
         #: Whether leaving the state must tell its behaviour (a learner, or a sub-FSA).
         self.exits = hasattr(behaviour, "exit")
         self.transitions: tuple[tuple[Trigger, State, str], ...] = ()
+        #: The transitions as the tick reads them: ``(guard, cached, target, label)``, ``cached``
+        #: when the guard caches its calls as :class:`Trigger` does (so :meth:`FSA.act` reads
+        #: its cache, or evaluates it, without the frame of its ``check``).
+        self._guards: tuple[tuple[Trigger, bool, State, str], ...] = ()
         self.eval_all = False
         self.resets: tuple[Trigger, ...] = ()
         #: The guard that ends the run while this state runs (None: none), and its text.
@@ -97,6 +102,10 @@ class State:
         end: tuple[Trigger, str] | None = None,
     ) -> None:
         self.transitions = tuple(transitions)
+        self._guards = tuple(
+            (g, type(g).check is Trigger.check, target, label)
+            for g, target, label in self.transitions
+        )
         stateful = tuple(g for g, _, _ in self.transitions if g.stateful)
         self.eval_all = bool(stateful)
         if end is not None:
@@ -117,7 +126,7 @@ class State:
 class FSA:
     """A built FSA for one agent (itself a :class:`Behaviour`, so it can be a sub-FSA)."""
 
-    __slots__ = ("current", "log", "name", "prefix", "start", "states")
+    __slots__ = ("current", "finished", "log", "name", "prefix", "start", "states")
 
     def __init__(self, name: str, prefix: str, log: list[Transition]) -> None:
         self.name = name
@@ -126,11 +135,15 @@ class FSA:
         self.states: dict[str, State] = {}
         self.start: State | None = None
         self.current: State | None = None
+        #: Whether it is in a final state (the tick loop asks every tick: an attribute, kept
+        #: with :attr:`current`).
+        self.finished = False
 
     def enter(self, p: Percept) -> None:
         """Start (or restart) at the start state."""
         assert self.start is not None
         self.current = None  # what ran before (another scenario, another visit) is over
+        self.finished = False
         self._go(self.start, p)
 
     def exit(self, p: Percept) -> None:
@@ -144,6 +157,7 @@ class FSA:
         if old is not None and old.exits:
             old.behaviour.exit(p)  # type: ignore[attr-defined]
         self.current = st
+        self.finished = st.final
         for t in st.resets:
             t.reset(p)
         st.behaviour.enter(p)
@@ -151,18 +165,28 @@ class FSA:
     def act(self, p: Percept) -> Vector:
         st = self.current
         assert st is not None
-        transitions = st.transitions
-        if transitions:
+        guards = st._guards
+        if guards:
             if st.eval_all:  # every guard, the first that holds fires
                 fired: tuple[State, str] | None = None
-                for guard, target, label in transitions:
+                for guard, _, target, label in guards:
                     if guard.check(p) and fired is None:
                         fired = (target, label)
                 if fired is not None:
                     st = self._fire(st, fired[0], fired[1], p)
             else:
-                for guard, target, label in transitions:
-                    if guard.check(p):
+                # each guard as guard.check(p) gives it, Trigger.check's per-tick cache inline
+                stamp = p.stamp
+                for guard, cached, target, label in guards:
+                    if not cached:
+                        holds = guard.check(p)
+                    elif guard._tick == stamp:
+                        holds = guard._value
+                    else:
+                        holds = guard.evaluate(p)
+                        guard._tick = stamp
+                        guard._value = holds
+                    if holds:
                         st = self._fire(st, target, label, p)
                         break
         v = st.behaviour.act(p)
@@ -177,10 +201,6 @@ class FSA:
         self.log.append((p.tick, self.prefix + st.name, self.prefix + target.name, label))
         self._go(target, p)
         return target
-
-    @property
-    def finished(self) -> bool:
-        return self.current is not None and self.current.final
 
     def leaf(self) -> Any:
         """The assemblage running now, through any sub-FSAs."""

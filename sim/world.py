@@ -78,9 +78,42 @@ def _body_calls() -> tuple[Callable[[Any], Any], Callable[[Any], Any], Callable[
 
 
 _get_position, _get_velocity, _set_velocity = _body_calls()
+
+
 _hypot, _atan2, _INF = math.hypot, math.atan2, math.inf
 #: Whether the calls above take chipmunk's body pointer (else the pymunk Body itself).
 _RAW = _get_position is not pymunk.Body.position.fget
+
+
+#: What pymunk's Space.step does besides chipmunk's step: lock the space for collision callbacks
+#: (a handler registered), check the bodies added since the last step, release the shapes
+#: removed since, add and remove what callbacks asked for, call the post-step callbacks. With
+#: all of them empty its wrapper does nothing more.
+_PENDING = (
+    "_handlers",
+    "_bodies_to_check",
+    "_removed_shapes",
+    "_add_later",
+    "_remove_later",
+    "_post_step_callbacks",
+)
+
+
+def _space_step(space: pymunk.Space) -> tuple[Callable[[Any, float], None], Any] | None:
+    """Chipmunk's own step (``cpSpaceStep``, which :meth:`pymunk.Space.step` calls) and
+    ``space``'s chipmunk pointer, or ``None`` where pymunk does not keep them where pymunk 7
+    does (or the space steps in threads). :meth:`World._advance` calls it straight when the
+    space has nothing pending for pymunk's wrapper (:data:`_PENDING`)."""
+    try:
+        from pymunk._chipmunk_cffi import lib
+
+        for name in _PENDING:
+            len(getattr(space, name))
+        if space.threaded:
+            return None
+        return lib.cpSpaceStep, space._space
+    except Exception:  # another pymunk's internals: Space.step
+        return None
 
 
 def _handle(body: pymunk.Body) -> Any:
@@ -313,6 +346,7 @@ class World:
         self.roads = {r.name: r for r in spec.roads}
         self.places = dict(spec.places)
         self.space = self._build_space()
+        self._cp_step = _space_step(self.space)
         self.agents: list[AgentState] = []
         # The Percept asks the world for obstacles; the grid index's own function when this
         # world answers from it (one call less per agent and tick, its fields bound once).
@@ -655,7 +689,23 @@ class World:
             self._write_commands()
         n = self.spec.substeps
         if n == 1:
-            self.space.step(self.dt)
+            space = self.space
+            # pymunk's Space.step with nothing pending (_PENDING) is chipmunk's step and ~40
+            # bytecodes around it (two frames, a set made and dropped): after the world's own
+            # adds and removes (a reset, a destroyed agent) the next step goes through pymunk
+            raw = self._cp_step
+            if (
+                raw is None
+                or space._handlers
+                or space._bodies_to_check
+                or space._removed_shapes
+                or space._add_later
+                or space._remove_later
+                or space._post_step_callbacks
+            ):
+                space.step(self.dt)
+            else:
+                raw[0](raw[1], self.dt)
         else:
             h = self.dt / n
             for _ in range(n):

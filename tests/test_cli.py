@@ -241,17 +241,20 @@ def test_a_run_that_diverges_stops_with_exit_1_naming_agent_tick_and_value(
     import pymunk
 
     from ethogram.cli import main
+    from ethogram.sim.world import World
 
-    step, steps = pymunk.Space.step, [0]
+    # the world's physics step (World._advance: pymunk's Space.step, or chipmunk's own step
+    # called straight)
+    step, steps = World._advance, [0]
 
-    def diverging(space: pymunk.Space, dt: float) -> None:
-        step(space, dt)
+    def diverging(world: World) -> None:
+        step(world)
         steps[0] += 1
         if steps[0] == 5:
-            body = next(b for b in space.bodies if b.body_type == pymunk.Body.DYNAMIC)
+            body = next(b for b in world.space.bodies if b.body_type == pymunk.Body.DYNAMIC)
             body.position = (float("nan"), body.position.y)
 
-    monkeypatch.setattr(pymunk.Space, "step", diverging)
+    monkeypatch.setattr(World, "_advance", diverging)
     monkeypatch.chdir(tmp_path)
     out = ["--no-record", "--out", str(tmp_path / "l")] if args[0] == "learn" else []
     assert main([*args, *out]) == 1

@@ -120,6 +120,40 @@ def test_same_spec_and_seed_give_bit_identical_runs():
     assert len(a) > 250 * 4 * 17
 
 
+def test_chipmunk_step_called_straight_gives_pymunk_steps_run():
+    # World._advance steps chipmunk itself when pymunk's Space.step has nothing pending
+    a = World(busy_spec(), 7)
+    assert a._cp_step is not None  # pymunk 7 keeps cpSpaceStep where the world looks
+    b = World(busy_spec(), 7)
+    b._cp_step = None  # every step through pymunk's Space.step
+    assert run_busy(a, controllers_a(), 250) == run_busy(b, controllers_a(), 250)
+
+
+def test_a_collision_handler_on_the_space_gets_pymunk_steps():
+    # a handler's callbacks run inside the step: pymunk locks the space around it so that a
+    # callback can remove a body, which chipmunk's step called straight would not
+    w = World(busy_spec(), 7)
+    removed = []
+
+    def begin(arbiter, space, data):
+        for shape in arbiter.shapes:
+            body = shape.body
+            if body.body_type == body.DYNAMIC and not removed:
+                removed.append(body)
+                space.remove(body, *body.shapes, *body.constraints)
+
+    w.space.on_collision(begin=begin)
+    ticks = 0
+    while not removed and ticks < 250:
+        w.begin_tick()
+        for ag in w.agents:
+            w.command(ag.index, *controllers_a()[ag.index].act(w.percept(ag.index)))
+        w.step()
+        ticks += 1
+    assert removed, "no agent touched an obstacle"
+    assert removed[0] not in w.space.bodies  # removed at the end of that step, as pymunk does
+
+
 def test_busy_scenario_really_pushes_into_obstacles():
     # Guard for the determinism tests: the scenario must have contacts to be a real check.
     w = World(busy_spec(), 7)
