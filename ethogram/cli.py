@@ -10,6 +10,7 @@ import argparse
 import contextlib
 import copy
 import errno
+import functools
 import gc
 import json
 import sys
@@ -189,12 +190,12 @@ def _add_serving(g: Any) -> None:
     )
 
 
+@functools.cache
 def _bundled_names() -> str:
     """The bundled missions' names, from the package's files (without loading the loader)."""
-    from importlib import resources
+    from ethogram.missions.bundled import bundled
 
-    root = resources.files("ethogram.missions")
-    return ", ".join(sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".yaml")))
+    return ", ".join(bundled())
 
 
 def _add_mission(p: argparse.ArgumentParser, optional: str | None = None, **kw: Any) -> None:

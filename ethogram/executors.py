@@ -20,12 +20,11 @@ carries its own seed.
 
 from __future__ import annotations
 
+# signal, tempfile and threading are imported where they are used: the command's parser imports
+# this module for EXECUTORS at every start-up, and only an experiment needs them.
 import contextlib
 import os
-import signal
 import sys
-import tempfile
-import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
@@ -110,6 +109,9 @@ def die_with_parent(parent: int) -> None:
     one to take its results. On Linux the kernel sends SIGKILL when the parent dies
     (``prctl(PR_SET_PDEATHSIG)``); everywhere, a watchdog thread checks the parent every
     :data:`WATCH_EVERY` seconds (orphans are adopted by another process)."""
+    import signal
+    import threading
+
     if sys.platform.startswith("linux"):
         with contextlib.suppress(Exception):
             import ctypes
@@ -147,6 +149,8 @@ class RayExecutor(Executor):
             raise BadInput(
                 "--executor ray needs Ray, which is not installed: pip install 'ethogram[ray]'"
             ) from None
+        import tempfile
+
         self.ray = ray
         self.started = False
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")

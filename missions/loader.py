@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ethogram.missions.bundled import bundled, bundled_path
 from ethogram.missions.check import check
 from ethogram.missions.errors import (
     Diagnostic,
@@ -48,18 +48,6 @@ class Mission:
         re-validated)."""
         src = load_text(self.source.text, self.source.file)
         return load_source(src, self.path, (*self.overrides, *overrides), stubs)
-
-
-def bundled() -> list[str]:
-    """Names of the missions shipped with ethogram."""
-    root = resources.files("ethogram.missions")
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".yaml"))
-
-
-def bundled_path(name: str) -> Path | None:
-    root = resources.files("ethogram.missions")
-    p = root / f"{name}.yaml"
-    return Path(str(p)) if p.is_file() else None
 
 
 def resolve(name_or_path: str | Path) -> Path:
