@@ -304,11 +304,11 @@ def move_to_intercept(pr: InterceptParams, ctx: BuildContext) -> SchemaFn:
     sensed, its velocity not yet known, or out of reach) the agent moves straight along its
     current heading, as the paper's INTERCEPT does.
     """
-    (pick, key), aim, speed = pr.selector(), pr.aim, pr.speed
+    (by_class, key), aim, speed = pr.selector(), pr.aim, pr.speed
     course = aim == "collision_course"
 
     def aim_point(p: Percept) -> tuple[float, float] | None:
-        s = pick(p, key)
+        s = p.closest(key) if by_class else p.find(key)
         if s is None:
             return None
         v = s.velocity
@@ -355,10 +355,10 @@ def move_to_target(pr: MoveToTargetParams, ctx: BuildContext) -> SchemaFn:
     0 when nothing is sensed or within ``success_radius`` (m, default 0) of the target's sensed
     centre. MissionLab's MoveTo and Follow: approach an object to pick it up, follow a leader.
     """
-    (pick, key), sr = pr.selector(), pr.success_radius
+    (by_class, key), sr = pr.selector(), pr.success_radius
 
     def f(p: Percept) -> Vector:
-        s = pick(p, key)
+        s = p.closest(key) if by_class else p.find(key)
         if s is None:
             return ZERO
         dx, dy = s.x - p.x, s.y - p.y

@@ -19,17 +19,14 @@ Conventions:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator, WithJsonSchema, model_validator
 from pydantic_core import PydanticCustomError
 
-from ethogram.sim.percept import Percept
-
 if TYPE_CHECKING:
-    from ethogram.sim.percept import Sensed
     from ethogram.sim.roads import Road
 
 __all__ = [
@@ -215,15 +212,16 @@ class Targeted(Params):
             raise ValueError(f"give exactly one of 'target' (a name) and 'class', found {found}")
         return self
 
-    def selector(self) -> tuple[Callable[[Percept, str], Sensed | None], str]:
-        """What these parameters pick, as ``(pick, key)``: ``pick(p, key)`` is the sensed thing
-        of Percept ``p``, :meth:`Percept.lookup` of the target's name or :meth:`Percept.closest`
-        of the class. (The Percept's own functions, so that a trigger or a schema calling it
-        every tick runs straight into them, without a function of its own around them.)"""
+    def selector(self) -> tuple[bool, str]:
+        """What these parameters pick, as ``(by_class, key)``: the sensed thing of a Percept
+        ``p`` is ``p.closest(key)`` of the class when ``by_class``, else ``p.find(key)`` of the
+        target's name (:meth:`Percept.lookup`, as the tick calls it). (Written out where it is
+        used, so that a trigger or a schema calling it every tick runs straight into the
+        Percept's own functions, without a function of its own around them.)"""
         if self.target is not None:
-            return Percept.lookup, self.target
+            return False, self.target
         assert self.class_ is not None
-        return Percept.closest, self.class_
+        return True, self.class_
 
 
 @dataclass(frozen=True, slots=True)

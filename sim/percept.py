@@ -160,6 +160,7 @@ class Percept:
         "agent",
         "carrying",
         "dt",
+        "find",
         "heading",
         "index",
         "kind",
@@ -229,6 +230,12 @@ class Percept:
         self._obstacles_tick = -1
         self._sensed_objects: dict[str, Sensed] | None = None
         self._sense_objects = sense_objects
+        #: ``find(name)``: :meth:`lookup` as the tick calls it, ``sensed.get`` itself in a world
+        #: without objects (the same answer, without a frame of its own). :attr:`sensed` is
+        #: filled in place, never replaced.
+        self.find: Callable[[str], Sensed | None] = (
+            self.sensed.get if sense_objects is None else self.lookup
+        )
 
     # -- own motion -------------------------------------------------------------------------
     @property

@@ -149,15 +149,15 @@ class DetectParams(_TargetedParams):
 
 
 class _Detect(Trigger):
-    __slots__ = ("key", "negate", "pick", "range")
+    __slots__ = ("by_class", "key", "negate", "range")
 
     def __init__(self, pr: Targeted, rng: float | None, negate: bool) -> None:
         super().__init__()
-        self.pick, self.key = pr.selector()
+        self.by_class, self.key = pr.selector()
         self.range, self.negate = rng, negate
 
     def evaluate(self, p: Percept) -> bool:
-        s: Sensed | None = self.pick(p, self.key)
+        s: Sensed | None = p.closest(self.key) if self.by_class else p.find(self.key)
         seen = s is not None and (self.range is None or s.distance <= self.range)
         return seen != self.negate
 
@@ -184,15 +184,15 @@ class NearParams(_TargetedParams):
 
 
 class _Near(Trigger):
-    __slots__ = ("distance", "key", "pick")
+    __slots__ = ("by_class", "distance", "key")
 
     def __init__(self, pr: Targeted, distance: float) -> None:
         super().__init__()
-        self.pick, self.key = pr.selector()
+        self.by_class, self.key = pr.selector()
         self.distance = distance
 
     def evaluate(self, p: Percept) -> bool:
-        s = self.pick(p, self.key)
+        s = p.closest(self.key) if self.by_class else p.find(self.key)
         return s is not None and s.distance <= self.distance
 
 
@@ -213,15 +213,15 @@ class NearPlaceParams(_TargetedParams):
 
 
 class _NearPlace(Trigger):
-    __slots__ = ("distance", "key", "pick", "px", "py")
+    __slots__ = ("by_class", "distance", "key", "px", "py")
 
     def __init__(self, pr: Targeted, px: float, py: float, distance: float) -> None:
         super().__init__()
-        self.pick, self.key = pr.selector()
+        self.by_class, self.key = pr.selector()
         self.px, self.py, self.distance = px, py, distance
 
     def evaluate(self, p: Percept) -> bool:
-        s = self.pick(p, self.key)
+        s = p.closest(self.key) if self.by_class else p.find(self.key)
         return s is not None and _hypot(s.x - self.px, s.y - self.py) <= self.distance
 
 
@@ -262,13 +262,13 @@ class CanInterceptParams(_TargetedParams):
 class _CanIntercept(Trigger):
     __slots__ = (
         "at_rest",
+        "by_class",
         "held",
         "horizon",
         "key",
         "method",
         "min_speed",
         "nearest",
-        "pick",
         "speed",
     )
 
@@ -279,14 +279,14 @@ class _CanIntercept(Trigger):
 
     def __init__(self, pr: CanInterceptParams) -> None:
         super().__init__()
-        self.pick, self.key = pr.selector()
+        self.by_class, self.key = pr.selector()
         self.method, self.speed, self.horizon = pr.method, pr.speed, pr.horizon
         self.nearest = pr.method == "nearest_point"
         self.min_speed, self.at_rest = pr.min_speed, pr.at_rest
         self.held = False
 
     def evaluate(self, p: Percept) -> bool:
-        s = self.pick(p, self.key)
+        s = p.closest(self.key) if self.by_class else p.find(self.key)
         if s is None:
             self.held = False
             return False
