@@ -23,6 +23,10 @@ two ran back to back). Building the runtime and resetting it are timed too (CPU)
 
     python benchmarks/scaling.py                          # 1, 10, 30, 100, 300, 1000 agents
     python benchmarks/scaling.py --agents 100 1000 --rounds 7 --json
+    python benchmarks/scaling.py --objects 1     # a can per agent, sensed by every agent
+
+With ``--objects K`` the field also holds K cans per agent, and the FSA's guards become
+``CROWDED or CAN_NEAR`` (a can within 1.5 m), so every sensor looks at the cans every tick.
 
 With ``--instructions`` it counts instead of timing: each side runs in a process of its own
 under valgrind's cachegrind (``apt-get install valgrind``), for ``--warmup`` plus two numbers of
@@ -63,10 +67,14 @@ from ethogram.sim.world import AGENT, OBSTACLE, World
 SENSOR_RANGE = 5.0
 
 
-def scaling_mission(n: int, area: float = 100.0, coverage: float = 0.05, seed: int = 1) -> str:
+def scaling_mission(
+    n: int, area: float = 100.0, coverage: float = 0.05, seed: int = 1, objects: float = 0.0
+) -> str:
     """The YAML text of the benchmark's mission with ``n`` agents (see the module docstring):
     a square world of ``n * area`` m², agents on a jittered lattice with
-    random headings drawn from ``seed``."""
+    random headings drawn from ``seed``; with ``objects``, that many cans per agent scattered
+    over the field and CROWDED widened to a can within 1.5 m (every sensor looks at the cans
+    each tick)."""
     side = math.sqrt(n * area)
     per_row = math.ceil(math.sqrt(n))
     cell = side / per_row
@@ -81,6 +89,11 @@ def scaling_mission(n: int, area: float = 100.0, coverage: float = 0.05, seed: i
         first = f"&robot {{{robot}, " if i == 0 else "{<<: *robot, "
         agents.append(f"  r{i}: {first}{pose}}}")
     m = 1.0
+    cans = round(n * objects)
+    region = f"[[{m}, {m}], [{side - m:.3f}, {side - m:.3f}]]"
+    crowded, calm = (
+        ("CROWDED or CAN_NEAR", "not (CROWDED or CAN_NEAR)") if cans else ("CROWDED", "not CROWDED")
+    )
     return "\n".join(
         [
             f"mission: scaling{n}",
@@ -90,12 +103,16 @@ def scaling_mission(n: int, area: float = 100.0, coverage: float = 0.05, seed: i
             f"  size: [{side:.3f}, {side:.3f}]",
             "  dt: 0.1",
             "  obstacles:",
-            f"    field: {{region: [[{m}, {m}], [{side - m:.3f}, {side - m:.3f}]], "
-            f"coverage: {coverage}, radius: [0.5, 1.5]}}",
+            f"    field: {{region: {region}, coverage: {coverage}, radius: [0.5, 1.5]}}",
+            *(
+                [f"  objects: {{cans: {{class: can, count: {cans}, region: {region}}}}}"]
+                * bool(cans)
+            ),
             "agents:",
             *agents,
             "triggers:",
             "  CROWDED: {use: Near, class: robot, distance: 3.0}",
+            *(["  CAN_NEAR: {use: Near, class: can, distance: 1.5}"] * bool(cans)),
             "assemblages:",
             "  WANDER: {use: Wander, avoid_agent_gain: 0.5}",
             "  AVOID: {use: MoveAway, class: robot, move_away_sphere: 3.0}",
@@ -103,8 +120,8 @@ def scaling_mission(n: int, area: float = 100.0, coverage: float = 0.05, seed: i
             "  roam:",
             "    start: WANDER",
             "    states:",
-            "      WANDER: {run: WANDER, go: [{if: CROWDED, to: AVOID}]}",
-            "      AVOID: {run: AVOID, go: [{if: not CROWDED, to: WANDER}]}",
+            f"      WANDER: {{run: WANDER, go: [{{if: {crowded}, to: AVOID}}]}}",
+            f"      AVOID: {{run: AVOID, go: [{{if: {calm}, to: WANDER}}]}}",
             "",
         ]
     )
@@ -155,7 +172,7 @@ def reset(rt: Runtime) -> None:
 
 def measure(n: int, args: argparse.Namespace) -> dict[str, Any]:
     """The benchmark at ``n`` agents."""
-    text = scaling_mission(n, args.area, args.coverage, args.seed)
+    text = scaling_mission(n, args.area, args.coverage, args.seed, args.objects)
     t = time.process_time()
     mission = loads(text, f"scaling{n}")
     load_s = time.process_time() - t
@@ -207,7 +224,9 @@ def drive(side: str, n: int, ticks: int, args: argparse.Namespace, commands: str
     """What one cachegrind process runs: the framework (``fw``) or the bare loop (``bare``,
     replaying the commands pickled in ``commands``) at ``n`` agents for ``ticks`` ticks after
     a reset, as a round of :func:`measure` does."""
-    rt = Runtime(loads(scaling_mission(n, args.area, args.coverage, args.seed), "s"), args.seed)
+    rt = Runtime(
+        loads(scaling_mission(n, args.area, args.coverage, args.seed, args.objects), "s"), args.seed
+    )
     if side == "bare":
         with open(commands, "rb") as f:
             bare_run(rt.world, pickle.load(f)[:ticks], 0)
@@ -236,7 +255,9 @@ def instructions(n: int, args: argparse.Namespace) -> dict[str, Any]:
     """Instructions per agent-tick of both sides at ``n`` agents (see the module docstring)."""
     short = args.warmup
     long = short + max(args.min_ticks, args.agent_ticks // 3 // n)
-    rt = Runtime(loads(scaling_mission(n, args.area, args.coverage, args.seed), "s"), args.seed)
+    rt = Runtime(
+        loads(scaling_mission(n, args.area, args.coverage, args.seed, args.objects), "s"), args.seed
+    )
     commands = Commands()
     reset(rt)
     run_ticks(rt.world, rt.controllers, long, end_when=rt.end_when, observer=commands)
@@ -245,6 +266,7 @@ def instructions(n: int, args: argparse.Namespace) -> dict[str, Any]:
         with open(path, "wb") as f:
             pickle.dump(commands.ticks, f)
         common = ["--area", str(args.area), "--coverage", str(args.coverage)]
+        common += ["--objects", str(args.objects)]
         common += ["--seed", str(args.seed)]
         jobs = [
             ["--drive", side, str(n), str(t), path, *common]
@@ -269,6 +291,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--agents", type=int, nargs="+", default=[1, 10, 30, 100, 300, 1000])
     ap.add_argument("--area", type=float, default=100.0, help="m² per agent (default 100)")
     ap.add_argument("--coverage", type=float, default=0.05, help="obstacle field (default 0.05)")
+    ap.add_argument(
+        "--objects",
+        type=float,
+        default=0.0,
+        help="cans per agent, and CROWDED also when a can is within 1.5 m (default 0: none)",
+    )
     ap.add_argument("--agent-ticks", type=int, default=30_000, help="per round and side")
     ap.add_argument("--min-ticks", type=int, default=30)
     ap.add_argument("--warmup", type=int, default=20, help="ticks before each timed round")
@@ -307,8 +335,9 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     if not args.json:
         print(
-            f"wander/avoid at {args.area:g} m² per agent, {args.coverage:.0%} obstacles; "
-            f"CPU time, medians of {args.rounds} alternating rounds\n"
+            f"wander/avoid at {args.area:g} m² per agent, {args.coverage:.0%} obstacles"
+            + (f", {args.objects:g} cans per agent" if args.objects else "")
+            + f"; CPU time, medians of {args.rounds} alternating rounds\n"
         )
         print(
             f"{'agents':>7} {'ticks':>6} {'ticks/s':>9} {'us/agent-tick':>14} "

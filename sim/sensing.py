@@ -62,6 +62,9 @@ class AgentGrid:
     agents and the world may be any size. With at most :data:`SCAN_ALL` agents there is no
     grid: :meth:`near` answers with every agent.
 
+    The world keeps a second grid over the free objects (their indices, a NaN position for an
+    object carried or delivered), asked with :meth:`around` from the observer's position.
+
     The agents of a cell's 3 x 3 block, what a sensor no wider than a cell looks at, are kept
     per cell once asked for (:attr:`blocks`) until an agent enters or leaves one of its nine
     cells: agents cross a cell's edge seldom, so most ticks a sensor's candidates are one
@@ -138,23 +141,52 @@ class AgentGrid:
         agents of the 3 x 3 block around agent ``i``'s cell: both in file order. Wider, the
         cells the square overlaps, in no particular order. A list of the grid's own: read it,
         never change it."""
-        cells = self.cells
-        if cells is None:
+        if self.cells is None:
             return self.everyone
-        c = self.cell
-        if r <= c:  # within the 3 x 3 block around the agent's cell
+        if r <= self.cell:  # within the 3 x 3 block around the agent's cell
             base = self.where[i]
             block = self.blocks.get(base)  # type: ignore[arg-type]
-            if block is None:
-                assert base is not None
-                block = []
-                for off in _BLOCK:
-                    cell = cells.get(base + off)
-                    if cell is not None:
-                        block += cell
-                block.sort()
-                self.blocks[base] = block
-            return block
+            return self._block(base) if block is None else block  # type: ignore[arg-type]
+        return self._overlapped(x, y, r)
+
+    def around(self, x: float, y: float, r: float) -> list[int]:
+        """What :meth:`near` answers, for any point ``(x, y)`` rather than an entry's own
+        position, and always in file order: every live entry within ``r`` m of it is among
+        them (some may be farther or dead: callers check). A list of the grid's own when it
+        is :attr:`everyone` or a block: read it, never change it."""
+        if self.cells is None:
+            return self.everyone
+        c = self.cell
+        if r <= c:
+            key = (int(x // c) << 32) + int(y // c)
+            block = self.blocks.get(key)
+            return self._block(key) if block is None else block
+        out = self._overlapped(x, y, r)
+        if out is not self.everyone:
+            out.sort()
+        return out
+
+    def _block(self, base: int) -> list[int]:
+        """The entries of the 3 x 3 block around the cell ``base``, in file order, kept in
+        :attr:`blocks` until an entry enters or leaves one of its cells."""
+        cells = self.cells
+        assert cells is not None and base is not None
+        block: list[int] = []
+        for off in _BLOCK:
+            cell = cells.get(base + off)
+            if cell is not None:
+                block += cell
+        block.sort()
+        self.blocks[base] = block
+        return block
+
+    def _overlapped(self, x: float, y: float, r: float) -> list[int]:
+        """The entries of the cells the square of half-side ``r`` around ``(x, y)`` overlaps,
+        in no particular order, or :attr:`everyone` when there are more such cells than live
+        entries."""
+        cells = self.cells
+        assert cells is not None
+        c = self.cell
         out: list[int] = []
         i0, i1 = int((x - r) // c), int((x + r) // c)
         j0, j1 = int((y - r) // c), int((y + r) // c)
@@ -341,18 +373,26 @@ class AgentSensor:
         return s
 
     def sense_objects(
-        self, ox: float, oy: float, tick: int, objects: Sequence[ObjectState]
+        self,
+        ox: float,
+        oy: float,
+        tick: int,
+        objects: Sequence[ObjectState],
+        candidates: Sequence[int],
     ) -> dict[str, Sensed]:
         """The free objects detected from ``(ox, oy)`` this tick, by name in file order: within
         range, unless a dropout hides one, with noise on the position (objects do not ghost).
 
-        A sensor looks at every object, only when a schema or a trigger asks (the Percept's
-        ``objects()``, once per tick): missions hold few objects.
+        ``candidates`` are the indices in ``objects`` to look at, in file order, among them
+        every free object within range (the world's object grid, :meth:`AgentGrid.around`).
+        A sensor looks only when a schema or a trigger asks (the Percept's ``objects()``, once
+        per tick).
         """
         out: dict[str, Sensed] = {}
         srange, dropout, noise = self.range, self.dropout, self.noise
         hypot = math.hypot
-        for oi, o in enumerate(objects):
+        for oi in candidates:
+            o = objects[oi]
             if o.status != "free" or hypot(o.x - ox, o.y - oy) > srange:
                 continue
             k = 0

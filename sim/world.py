@@ -389,6 +389,13 @@ class World:
         #: Where the agents are this tick, for the sensors (cells as wide as the shortest range).
         self.agent_grid = AgentGrid(min(ranges) if ranges else 1.0, len(self.agents))
         self.objects = [ObjectState(o) for o in spec.objects]
+        #: Where the free objects are, for the sensors: the same cells as the agents' grid,
+        #: updated on the first look at the objects after one was picked up, dropped or reset
+        #: (only those move a free object: a carried one is not in the grid).
+        self.object_grid = AgentGrid(self.agent_grid.cell, len(self.objects))
+        self._objects_moved = True
+        self._object_xs = [math.nan] * len(self.objects)
+        self._object_ys = [math.nan] * len(self.objects)
         self.tick = 0
         self.stamp = 0
         self.episode = 0
@@ -474,6 +481,8 @@ class World:
             o.x, o.y = o.spec.position
             o.status = "free"
             o.carrier = None
+        self.object_grid.clear()
+        self._objects_moved = True
         self.tick = 0
         self.events = []
         self.ended = None
@@ -597,7 +606,26 @@ class World:
         sensor = self.agents[p.index].sensor
         if sensor is None:
             return {}
-        return sensor.sense_objects(p.x, p.y, self.tick, self.objects)
+        grid = self.object_grid
+        if grid.cells is None:  # few objects: every sensor looks at each
+            candidates = grid.everyone
+        else:
+            if self._objects_moved:
+                self._place_objects()
+            candidates = grid.around(p.x, p.y, sensor.range)
+        return sensor.sense_objects(p.x, p.y, self.tick, self.objects, candidates)
+
+    def _place_objects(self) -> None:
+        """Put the free objects in :attr:`object_grid`, the others out of it."""
+        xs, ys, nan = self._object_xs, self._object_ys, math.nan
+        for i, o in enumerate(self.objects):
+            if o.status == "free":
+                xs[i] = o.x
+                ys[i] = o.y
+            else:
+                xs[i] = ys[i] = nan
+        self.object_grid.update(xs, ys)
+        self._objects_moved = False
 
     def percept(self, i: int) -> Percept:
         """Agent ``i``'s Percept for this tick (call after :meth:`begin_tick`)."""
@@ -800,6 +828,7 @@ class World:
             self._event(ag, "pickup", object=None)
             return
         best.status, best.carrier = "carried", ag.index
+        self._objects_moved = True
         ag.percept.carrying = (best.spec.name, best.spec.kind)
         self._event(ag, "pickup", object=best.spec.name)
 
@@ -811,6 +840,7 @@ class World:
         o = next(o for o in self.objects if o.spec.name == carried[0])
         o.x, o.y = ag.position
         o.carrier = None
+        self._objects_moved = True
         ag.percept.carrying = None
         target = o.spec.deliver_to
         if (

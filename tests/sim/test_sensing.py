@@ -9,7 +9,7 @@ import pytest
 
 from ethogram.sim import rng
 from ethogram.sim.sensing import SCAN_ALL, AgentGrid
-from ethogram.sim.world import AgentSpec, SensorSpec, World, WorldSpec
+from ethogram.sim.world import AgentSpec, ObjectSpec, SensorSpec, World, WorldSpec
 
 
 def _swarm(n: int, seed: int, *, walls: bool = True, size: float = 60.0) -> WorldSpec:
@@ -91,6 +91,64 @@ def test_grid_reports_exactly_what_every_pair_would(n: int) -> None:
     w = World(_swarm(n, n), seed=3)
     reported = _drive(w, 60, n, _same_as_every_pair)
     assert reported > n  # the check saw detections, not only empty reports
+
+
+def _expected_objects(w: World, obs: int) -> list[tuple[str, float, float]]:
+    """What the observer's sensor reports of the objects this tick, object by object."""
+    o = w.agents[obs]
+    sensor = o.spec.sensor
+    assert sensor is not None
+    out = []
+    for ob in w.objects:
+        if ob.status != "free" or math.hypot(ob.x - o.x, ob.y - o.y) > sensor.range:
+            continue
+        k = rng.key(w.seed, w.episode, "sensor", o.name, ob.spec.name)
+        if sensor.dropout > 0.0 and rng.uniform(k, w.tick, 0) < sensor.dropout:
+            continue
+        x, y = ob.x, ob.y
+        if sensor.noise > 0.0:
+            x += sensor.noise * rng.gauss(k, w.tick, 1)
+            y += sensor.noise * rng.gauss(k, w.tick, 2)
+        out.append((ob.spec.name, x, y))
+    return out
+
+
+@pytest.mark.parametrize("count", [5, SCAN_ALL + 1, 300])
+def test_object_grid_reports_exactly_what_every_object_would(count: int) -> None:
+    """Objects picked up, carried and dropped elsewhere leave and re-enter the object grid;
+    every sensor still reports what looking at each object would, in file order."""
+    r = random.Random(count)
+    spec = _swarm(40, 7)
+    objects = tuple(
+        ObjectSpec(f"o{i}", r.choice(["can", "rock"]), (r.uniform(-5, 65), r.uniform(-5, 65)))
+        for i in range(count)
+    )
+    w = World(WorldSpec(size=spec.size, agents=spec.agents, objects=objects), seed=5)
+    heading = [r.uniform(0, 2 * math.pi) for _ in w.agents]
+    reported, happened = 0, set()
+    for episode in range(2):
+        w.reset(episode)
+        for tick in range(40):
+            w.begin_tick()
+            for i, ag in enumerate(w.agents):
+                if ag.sensor is None:
+                    continue
+                got = [(n, s.x, s.y) for n, s in w.percept(i).objects().items()]
+                assert got == _expected_objects(w, i), (episode, tick, ag.name)
+                reported += len(got)
+                # pick-ups on even ticks, drops on odd ones: each must update the grid
+                if r.random() < 0.3 and tick % 2 == 0:
+                    ag.percept.request("pickup", kind="can", reach=6.0)
+                elif r.random() < 0.3 and tick % 2 == 1:
+                    ag.percept.request("drop")
+            w.apply_effects()
+            for i in range(len(w.agents)):
+                heading[i] += r.uniform(-0.3, 0.3)
+                w.command(i, 1.5 * math.cos(heading[i]), 1.5 * math.sin(heading[i]))
+            w.step()
+        happened |= {(e.kind, e.details.get("object") is not None) for e in w.events}
+    assert reported > count  # the check saw detections, not only empty reports
+    assert {("pickup", True), ("drop", True)} <= happened  # and objects leaving and returning
 
 
 def test_agents_outside_the_world_are_sensed_too() -> None:
@@ -176,6 +234,11 @@ def _check_near(grid: AgentGrid, xs: list[float], ys: list[float], r: random.Ran
         inside = {k for k in range(400) if math.hypot(xs[k] - xs[i], ys[k] - ys[i]) <= rad}
         assert inside <= set(near)
         assert len(near) == len(set(near))
+        # from any point (the object grid's question): the same, and in file order
+        px, py = xs[i] + r.uniform(-2, 2), ys[i] + r.uniform(-2, 2)
+        around = grid.around(px, py, rad)
+        assert {k for k in range(400) if math.hypot(xs[k] - px, ys[k] - py) <= rad} <= set(around)
+        assert around == sorted(set(around))
         if rad <= grid.cell:  # the 3 x 3 block around its cell, kept from earlier ticks
             c = grid.cell
             ci, cj = int(xs[i] // c), int(ys[i] // c)
