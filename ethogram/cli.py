@@ -13,6 +13,7 @@ import errno
 import functools
 import gc
 import json
+import os
 import sys
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -816,11 +817,36 @@ def _stderr_console() -> Any:
     return Console(stderr=True)
 
 
+def _plain_width() -> int | None:
+    """The width rich's console would print standard output at, where it would print plain
+    text (no styles: not a terminal, nothing in the environment that makes it one, a UTF-8
+    stream, not Windows); else ``None``. (rich's ``Console.size``: ``COLUMNS``, else the size
+    of the first of stdin, stdout, stderr that is a terminal, else 80.)"""
+    env = os.environ
+    if (
+        sys.platform == "win32"
+        or "FORCE_COLOR" in env
+        or "TTY_COMPATIBLE" in env
+        or sys.stdout.isatty()
+        or not (getattr(sys.stdout, "encoding", None) or "utf-8").lower().startswith("utf")
+    ):
+        return None
+    columns = env.get("COLUMNS")
+    if columns is not None and columns.isdigit():
+        return int(columns) or 80
+    for fd in (0, 1, 2):
+        try:
+            return os.get_terminal_size(fd).columns or 80
+        except (AttributeError, ValueError, OSError):
+            continue
+    return 80
+
+
 def cmd_learn(args: argparse.Namespace) -> int:
     from ethogram import api
     from ethogram.errors import RecordingError  # not from streams: numpy, for --no-record
     from ethogram.learner.files import FileError
-    from ethogram.report import learn_summary, policy_table
+    from ethogram.report import learn_summary, policy_table, policy_text
 
     progress = _Progress()
     rec = _recording(args)
@@ -885,13 +911,17 @@ def cmd_learn(args: argparse.Namespace) -> int:
         print(json.dumps(d))
         _serve_until_interrupted(rec)
         return EXIT_OK
-    from rich.console import Console
-
-    console = Console()
+    width = _plain_width()
     for seat in res.seats or [res]:
         if len(res.seats) > 1:
             print(f"\nlearner {seat.learner}, agent {seat.agent}")
-        console.print(policy_table(seat))
+        text = policy_text(seat, width) if width is not None else None
+        if text is not None:
+            print(text)
+        else:
+            from rich.console import Console
+
+            Console().print(policy_table(seat))
         print(learn_summary(seat))
     if path is not None:
         print(f"recording: {path}  (open it: ethogram view {path})")

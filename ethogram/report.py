@@ -101,15 +101,25 @@ def policy_table(res: Any) -> Any:
         title_justify="left",
         show_edge=False,
     )
-    for name in res.triggers:
-        t.add_column(name)
+    heads, justify, rows = _policy_rows(res)
+    for c, (name, j) in enumerate(zip(heads, justify, strict=True)):
+        t.add_column(name, justify=j, style="dim" if c == len(heads) - 1 else None)  # type: ignore[arg-type]
+    for cells, best, end in rows:
+        t.add_row(*cells, style="bold" if best else None, end_section=end)
+    return t
+
+
+def _policy_rows(res: Any) -> tuple[list[str], list[str], list[tuple[list[str], bool, bool]]]:
+    """The Q-table's columns (their headers, and "left" or "right"), and its rows: the cells,
+    whether the row is the state's best action, whether it ends the state's section."""
+    heads = [*res.triggers]
     with_action = any("/" in s for s in res.states)
     if with_action:
-        t.add_column("running")
-    t.add_column("action")
-    t.add_column("Q value", justify="right")
-    t.add_column("visits", justify="right", style="dim")
+        heads.append("running")
+    heads += ["action", "Q value", "visits"]
+    justify = ["left"] * (len(heads) - 2) + ["right", "right"]
     k = len(res.triggers)
+    rows = []
     for i, (state, row) in enumerate(zip(res.states, res.q, strict=True)):
         bits, _, running = state.partition("/")
         best = res.policy[i]
@@ -119,10 +129,48 @@ def policy_table(res: Any) -> Any:
                 cells.append(running if a == 0 else "")
             star = " *" if a == best else ""
             cells += [name + star, f"{v:.3f}", str(res.visits[i]) if a == 0 else ""]
-            t.add_row(
-                *cells, style="bold" if a == best else None, end_section=a == len(res.actions) - 1
-            )
-    return t
+            rows.append((cells, a == best, a == len(res.actions) - 1))
+    return heads, justify, rows
+
+
+def _plain(text: str) -> bool:
+    """Whether rich prints ``text`` as it is: printable ASCII, no markup (``[``), no emoji code
+    (``:name:``)."""
+    return text.isascii() and text.isprintable() and "[" not in text and ":" not in text
+
+
+def policy_text(res: Any, width: int) -> str | None:
+    """:func:`policy_table` as rich prints it to a console of ``width`` columns that is not a
+    terminal (no styles), character for character, without importing rich (a tenth of the
+    learn command's start-up); ``None`` where only rich can say: a learner without Q values, a
+    name rich would read as markup or measure otherwise than by its length, a table wider than
+    the console (rich would wrap it)."""
+    if not res.q:
+        return None
+    heads, justify, rows = _policy_rows(res)
+    title = f"Q-table after {res.scenarios} scenarios"
+    texts = [title, *heads, *(c for cells, _, _ in rows for c in cells)]
+    if not all(_plain(t) for t in texts):
+        return None
+    widths = [len(h) for h in heads]
+    for cells, _, _ in rows:
+        widths = [max(w, len(c)) for w, c in zip(widths, cells, strict=True)]
+    total = sum(widths) + 3 * len(widths) - 1  # a space of padding each side, one between
+    if total > width or len(title) > total:
+        return None
+
+    def line(cells: list[str]) -> str:
+        return " ".join(
+            f" {c.rjust(w) if j == 'right' else c.ljust(w)} "
+            for c, w, j in zip(cells, widths, justify, strict=True)
+        )
+
+    lines = [title.ljust(total), line(heads), "─" * total]
+    for n, (cells, _, end) in enumerate(rows):
+        lines.append(line(cells))
+        if end and n < len(rows) - 1:
+            lines.append(" " * total)
+    return "\n".join(lines)
 
 
 def learn_summary(res: Any) -> str:
