@@ -139,7 +139,13 @@ def avoid_obstacles(pr: AvoidObstaclesParams, ctx: BuildContext) -> SchemaFn:
         px, py, rad = p.x, p.y, p.radius
         sx = sy = 0.0
         top = 0.0
-        for qx, qy, d in p.obstacles():
+        # p.obstacles(), its per-tick cache inline (every agent's tick runs this)
+        if p._obstacles_tick == p.stamp:
+            obstacles = p._obstacles
+        else:
+            obstacles = p._obstacles = p._near(px, py)
+            p._obstacles_tick = p.stamp
+        for qx, qy, d in obstacles:
             c = d - rad
             if c > outer or d < EPS:
                 continue

@@ -93,7 +93,19 @@ class Road:
         hypot = math.hypot
         if len(segments) == 1:  # a straight road: the loop below, without the loop
             ax, ay, bx, by, tx, ty, seg, along = segments[0]
-            qx, qy, s = nearest_on_segment(px, py, ax, ay, bx, by)
+            # nearest_on_segment(px, py, ax, ay, bx, by), inline (the tick path's)
+            ex, ey = bx - ax, by - ay
+            ll = ex * ex + ey * ey
+            if ll < EPS * EPS:
+                qx, qy, s = ax, ay, 0.0
+            else:
+                s = ((px - ax) * ex + (py - ay) * ey) / ll
+                if s <= 0.0:
+                    qx, qy, s = ax, ay, 0.0
+                elif s >= 1.0:
+                    qx, qy, s = bx, by, 1.0
+                else:
+                    qx, qy = ax + s * ex, ay + s * ey
             d = hypot(px - qx, py - qy)
             if d < math.inf - EPS:
                 return (qx, qy, d, tx, ty, along + s * seg, s >= 1.0)

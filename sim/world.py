@@ -590,7 +590,8 @@ class World:
                     xs[i] = ag.x
                     ys[i] = ag.y
         grid = self.agent_grid
-        grid.update(xs, ys)
+        if grid.cells is not None:  # past SCAN_ALL agents (AgentGrid.update's own test)
+            grid.update(xs, ys)
         sense_agents(self._observers, tick, tick * self.dt, xs, ys, grid)
 
     def _diverged(self, ag: AgentState, x: float, y: float) -> SimulationDiverged:
