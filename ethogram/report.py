@@ -45,15 +45,28 @@ def _event(e: dict[str, Any]) -> str:
     return f"{who}: {kind}"
 
 
+#: Up to this many agents a run's summary lists each agent's transitions; past it, a tally of
+#: the final states and the transitions, then the first of them (``--json`` has every agent).
+LISTED_AGENTS = 12
+#: Up to this many events the summary lists each; past it, a tally by kind, then the first.
+LISTED_EVENTS = 30
+
+
 def run_summary(r: RunResult, dt: float) -> str:
-    """The run in a few lines: outcome, then each agent's transitions, then the events."""
+    """The run in a few lines: outcome, then each agent's transitions, then the events. A run
+    of more than :data:`LISTED_AGENTS` agents (or :data:`LISTED_EVENTS` events) gets a tally
+    first and only the first agents (events) in full."""
     lines = [
         f"{r.mission} (seed {r.seed}): {r.outcome} after {r.ticks} ticks "
         f"({r.ticks * dt:.1f} s sim time): {r.reason}",
         "",
     ]
-    width = max((len(n) for n in r.agents), default=0)
-    for name, a in r.agents.items():
+    agents = list(r.agents.items())
+    if len(agents) > LISTED_AGENTS:
+        lines += _crowd(agents)
+        agents = agents[: LISTED_AGENTS // 2]
+    width = max((len(n) for n, _ in agents), default=0)
+    for name, a in agents:
         status = "destroyed" if not a.alive else ("stopped" if not a.active else "active")
         x, y = a.position
         lines.append(
@@ -66,13 +79,57 @@ def run_summary(r: RunResult, dt: float) -> str:
             )
         if not a.transitions:
             lines.append(f"{'':<{width}}    no transitions")
-    if r.events:
-        lines += ["", "events"]
-        for e in r.events:
-            if e["kind"] == "end_scenario" and any(x["kind"] == "detonate" for x in r.events):
-                continue
-            lines.append(f"    tick {e['tick']:>5}  {_event(e)}")
+    if len(agents) < len(r.agents):
+        more = len(r.agents) - len(agents)
+        lines.append(f"... and {_plural(more, 'more agent')} (every agent: ethogram run --json)")
+    events = [
+        e
+        for e in r.events
+        if not (e["kind"] == "end_scenario" and any(x["kind"] == "detonate" for x in r.events))
+    ]
+    if events:
+        listed = events if len(events) <= LISTED_EVENTS else events[: LISTED_EVENTS // 2]
+        if len(listed) < len(events):
+            tally = Counter(e["kind"] for e in events)
+            kinds = ", ".join(f"{k} {n}" for k, n in tally.most_common())
+            lines += ["", f"events ({len(events)}: {kinds}; the first {len(listed)})"]
+        else:
+            lines += ["", "events"]
+        lines += [f"    tick {e['tick']:>5}  {_event(e)}" for e in listed]
+        if len(listed) < len(events):
+            more = len(events) - len(listed)
+            lines.append(
+                f"... and {_plural(more, 'more event')} (every event: ethogram run --json)"
+            )
     return "\n".join(lines)
+
+
+def _crowd(agents: list[tuple[str, Any]]) -> list[str]:
+    """A tally of many agents: how many ended how, in which final state, how far they went,
+    and which transitions they took how often."""
+    status = Counter(
+        "destroyed" if not a.alive else ("stopped" if not a.active else "active") for _, a in agents
+    )
+    dist = sorted(a.distance for _, a in agents)
+    lines = [
+        f"{_plural(len(agents), 'agent')}: "
+        + ", ".join(f"{status[k]} {k}" for k in ("active", "stopped", "destroyed") if status[k])
+        + f"; travelled {dist[0]:.1f} to {dist[-1]:.1f} m (median {dist[len(dist) // 2]:.1f})",
+        "final states",
+    ]
+    finals = Counter(a.final_state for _, a in agents)
+    w = max(len(s) for s in finals)
+    lines += [f"    {s:<{w}}  {n}" for s, n in finals.most_common()]
+    taken = Counter(
+        f"{t['from']} -> {t['to']}  [{t['trigger']}]" for _, a in agents for t in a.transitions
+    )
+    lines.append(f"transitions ({sum(taken.values())} in all)")
+    w = max((len(k) for k in taken), default=0)
+    lines += [f"    {k:<{w}}  {n}" for k, n in taken.most_common(10)]
+    if len(taken) > 10:
+        lines.append(f"    ... and {_plural(len(taken) - 10, 'other transition')}")
+    lines += ["", f"the first {len(agents[: LISTED_AGENTS // 2])} agents"]
+    return lines
 
 
 def policy_table(res: Any) -> Any:
