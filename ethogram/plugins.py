@@ -30,6 +30,7 @@ import os
 import sys
 from collections.abc import Iterable
 from types import ModuleType
+from typing import Any
 
 from ethogram.errors import BadInput
 from ethogram.sim.registry import RegistryClash, registering_from
@@ -78,24 +79,27 @@ def _load(key: str, source: str, target: str) -> None:
     _done[key] = source
 
 
-def _declared() -> bool:
-    """Whether an installed distribution may declare an entry point in :data:`GROUP`: a look
-    at the ``entry_points.txt`` of each ``*.dist-info`` and ``*.egg-info`` folder on
-    ``sys.path``, where :mod:`importlib.metadata` finds them, for the group's name. Where that
-    cannot tell (a zip on the path, a finder of distributions other than the standard one), the
-    answer is yes. A command without plugins then skips reading every distribution's metadata;
-    with one, :mod:`importlib.metadata` finds it as before."""
+def _declared(groups: tuple[str, ...]) -> set[str]:
+    """The entry-point ``groups`` an installed distribution may declare: a look at the
+    ``entry_points.txt`` of each ``*.dist-info`` and ``*.egg-info`` folder on ``sys.path``,
+    where :mod:`importlib.metadata` finds them, for each group's name. Where that cannot tell (a
+    zip on the path, a finder of distributions other than the standard one), every group may
+    be. A command without plugins then skips reading every distribution's metadata; with one,
+    :mod:`importlib.metadata` finds it as before."""
     import importlib.machinery
 
+    every = set(groups)
     standard = (importlib.machinery.PathFinder,)
     for finder in sys.meta_path:
         if hasattr(finder, "find_distributions") and finder not in standard:
-            return True
+            return every
+    needles = {g: g.encode() for g in groups}
+    found: set[str] = set()
     for entry in sys.path:
         folder = entry or "."
         if not os.path.isdir(folder):
             if os.path.exists(folder):  # a zip of packages: importlib.metadata reads it
-                return True
+                return every
             continue
         try:
             names = os.listdir(folder)
@@ -108,11 +112,34 @@ def _declared() -> bool:
                 continue
             try:
                 with open(os.path.join(folder, name, "entry_points.txt"), "rb") as f:
-                    if GROUP.encode() in f.read():
-                        return True
+                    text = f.read()
             except OSError:
                 continue
-    return False
+            found.update(g for g, b in needles.items() if b in text)
+            if found == every:
+                return every
+    return found
+
+
+#: The entry-point group pydantic finds its plugins in (pydantic.plugin._loader).
+PYDANTIC_GROUP = "pydantic"
+
+
+def _no_pydantic_plugins() -> None:
+    """No installed distribution declares a pydantic plugin: give pydantic the empty set of
+    plugins its own search would find, before it makes that search (reading every installed
+    distribution's metadata, a few milliseconds of every command) as it builds its first
+    validator. Only where pydantic has not searched yet and keeps what it found where pydantic
+    2 does; anything else is left to pydantic."""
+    try:
+        from pydantic.plugin import _loader
+    except ImportError:
+        return
+    if (
+        getattr(_loader, "_plugins", {}) is None
+        and getattr(_loader, "_loading_plugins", True) is False
+    ):
+        _loader._plugins = {}
 
 
 def load_plugins(modules: Iterable[str] = (), *, entry_points: bool = True) -> list[str]:
@@ -128,9 +155,14 @@ def load_plugins(modules: Iterable[str] = (), *, entry_points: bool = True) -> l
     now = []
     if entry_points and not _entry_points_loaded:
         _entry_points_loaded = True
-        import importlib.metadata
+        declared = _declared((GROUP, PYDANTIC_GROUP))
+        if PYDANTIC_GROUP not in declared:
+            _no_pydantic_plugins()
+        found: Iterable[Any] = ()
+        if GROUP in declared:
+            import importlib.metadata
 
-        found = importlib.metadata.entry_points(group=GROUP) if _declared() else ()
+            found = importlib.metadata.entry_points(group=GROUP)
         for ep in sorted(found, key=lambda e: e.name):
             key = f"entry point {ep.name}"
             if key in _done:

@@ -411,26 +411,33 @@ def test_installed_plugins_are_looked_for_where_importlib_metadata_finds_them(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """A command reads every distribution's metadata only when some entry_points.txt on the
-    path names the group (ethogram.plugins: _declared); where it cannot tell, it reads them."""
+    path names the group (ethogram.plugins: _declared); where it cannot tell, it reads them.
+    pydantic's own group is looked for in the same pass."""
     from ethogram import plugins
 
+    both = (plugins.GROUP, plugins.PYDANTIC_GROUP)
     site = tmp_path / "site"
     (site / "other-1.0.dist-info").mkdir(parents=True)
     (site / "other-1.0.dist-info" / "entry_points.txt").write_text("[console_scripts]\nx = y\n")
     (site / "plain.egg-info").write_text("Name: plain\n")  # an egg-info file: no entry points
     monkeypatch.setattr(sys, "path", [str(site), str(tmp_path / "missing")])
-    assert not plugins._declared()
+    assert plugins._declared(both) == set()
     demo = site / "ethogram_demo-0.1.dist-info"
     demo.mkdir()
     (demo / "entry_points.txt").write_text('[ethogram.plugins]\ndemo = "ethogram_demo"\n')
-    assert plugins._declared()
+    assert plugins._declared(both) == {plugins.GROUP}
     demo.rename(site / "ETHOGRAM_DEMO-0.1.EGG-INFO")
-    assert plugins._declared()
+    assert plugins._declared(both) == {plugins.GROUP}
     (site / "ETHOGRAM_DEMO-0.1.EGG-INFO" / "entry_points.txt").unlink()
-    assert not plugins._declared()
+    assert plugins._declared(both) == set()
+    checker = site / "checker-2.0.dist-info"
+    checker.mkdir()
+    (checker / "entry_points.txt").write_text("[pydantic]\nchecker = checker.plugin:plugin\n")
+    assert plugins._declared(both) == {plugins.PYDANTIC_GROUP}
+    (checker / "entry_points.txt").unlink()
     (tmp_path / "packages.zip").write_bytes(b"")
     monkeypatch.setattr(sys, "path", [str(site), str(tmp_path / "packages.zip")])
-    assert plugins._declared()  # a zip on the path: importlib.metadata reads it
+    assert plugins._declared(both) == set(both)  # a zip on the path: importlib.metadata reads it
 
     class Finder:
         @staticmethod
@@ -439,4 +446,26 @@ def test_installed_plugins_are_looked_for_where_importlib_metadata_finds_them(
 
     monkeypatch.setattr(sys, "path", [str(site)])
     monkeypatch.setattr(sys, "meta_path", [*sys.meta_path, Finder])
-    assert plugins._declared()  # another finder of distributions: ask importlib.metadata
+    assert plugins._declared(both) == set(both)  # another finder: ask importlib.metadata
+
+
+def test_pydantic_is_spared_its_search_only_before_it_has_searched(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """With no pydantic plugin declared, pydantic gets the empty set of plugins its own search
+    would find; what it found already, or a search under way, is left as it is."""
+    from pydantic.plugin import _loader
+
+    from ethogram import plugins
+
+    monkeypatch.setattr(_loader, "_plugins", None)
+    plugins._no_pydantic_plugins()
+    assert _loader._plugins == {} and list(_loader.get_plugins()) == []
+    found = {"x": object()}
+    monkeypatch.setattr(_loader, "_plugins", found)
+    plugins._no_pydantic_plugins()
+    assert _loader._plugins is found
+    monkeypatch.setattr(_loader, "_plugins", None)
+    monkeypatch.setattr(_loader, "_loading_plugins", True)
+    plugins._no_pydantic_plugins()
+    assert _loader._plugins is None
