@@ -416,6 +416,9 @@ class World:
         #: Whether :meth:`command` leaves the command to :meth:`_advance`'s batch write (this
         #: world's :meth:`_move` would do nothing then; another body's world moves its own).
         self._deferred = self._velocities is not None and type(self)._move is World._move
+        #: Whether :meth:`command` sets the control body's velocity itself (what this world's
+        #: :meth:`_move` does at up to SCAN_ALL agents, without its frame).
+        self._direct = self._velocities is None and type(self)._move is World._move
         #: Per live agent: its body's float offset in a position batch, its index, its state.
         self._slots: list[tuple[int, int, AgentState]] | None = None
         #: Per live agent: its control body's float offset in a velocity batch, its state.
@@ -679,7 +682,9 @@ class World:
                     self._move(ag, vx, vy)
                 ag.cmd_x, ag.cmd_y = vx, vy
         elif vx != ag.cmd_x or vy != ag.cmd_y:  # a kinematic body keeps its velocity: on change
-            if not self._deferred:
+            if self._direct:
+                _set_velocity(ag.ctrl_handle, (vx, vy))
+            elif not self._deferred:
                 self._move(ag, vx, vy)
             ag.cmd_x, ag.cmd_y = vx, vy
             if vx * vx + vy * vy > 1e-12:

@@ -13,7 +13,7 @@ from typing import Annotated, Literal
 
 from pydantic import field_validator
 
-from ethogram.sim.geometry import collision_course, nearest_point_intercept
+from ethogram.sim.geometry import EPS, collision_course
 from ethogram.sim.params import (
     MAX_COUNT,
     MAX_DURATION,
@@ -295,14 +295,23 @@ class _CanIntercept(Trigger):
             return False
         vx, vy = v
         slow = self.min_speed
-        if _hypot(vx, vy) < slow:
+        vt = _hypot(vx, vy)
+        if vt < slow:
             return self._at_rest()
         last = s.last_speed  # stopped since the last detection: at rest at once
         if last is not None and last < slow:
             return self._at_rest()
         vr = self.speed if self.speed is not None else p.max_speed
         if self.nearest:
-            ok = nearest_point_intercept(p.x, p.y, vr, s.x, s.y, vx, vy)[2]
+            # nearest_point_intercept(p.x, p.y, vr, s.x, s.y, vx, vy)[2], inline (its |v_T| is
+            # vt): the tick runs this for the paper's mine every tick
+            if vt < EPS:
+                ok = True
+            else:
+                ux, uy = vx / vt, vy / vt
+                rx, ry = p.x - s.x, p.y - s.y
+                along = rx * ux + ry * uy
+                ok = along > 0.0 and abs(rx * uy - ry * ux) * vt <= along * vr
         else:
             t = collision_course(p.x, p.y, vr, s.x, s.y, vx, vy)
             ok = t is not None and (self.horizon is None or t <= self.horizon)
