@@ -33,6 +33,14 @@ __all__ = ["MAX_Q_VALUES", "check_learn"]
 #: a copy of the table per scenario for its metrics.
 MAX_Q_VALUES = 1 << 18
 
+#: The keys of a learn block that holds one learner, with what each holds.
+_SINGLE = {
+    "agent": "the name of the agent that learns",
+    "triggers": "a list of 1 to 16 trigger names (the state, first is the highest bit)",
+    "actions": "a list of at least 2 actions (assemblages or FSAs)",
+    "reward": "a list of reward terms",
+}
+
 
 def check_learn(report: Report, nm: Names, used: Used) -> None:
     """The learn block: its one learner, or its learners by name (and who they choose for)."""
@@ -40,7 +48,8 @@ def check_learn(report: Report, nm: Names, used: Used) -> None:
     learn = src.data.get("learn")
     if not isinstance(learn, dict):
         return
-    single = [k for k in ("agent", "triggers", "actions", "reward") if k in learn]
+    # a key written with no value (``triggers:``, ``--set learn.triggers=``) is not a learner's
+    single = [k for k in _SINGLE if learn.get(k) is not None]
     learners = learn.get("learners")
     if learners is not None and single:
         report.at_key(
@@ -50,7 +59,10 @@ def check_learn(report: Report, nm: Names, used: Used) -> None:
             code="learn",
         )
     elif learners is None:
-        missing = [k for k in ("agent", "triggers", "actions", "reward") if k not in learn]
+        for k in _SINGLE:
+            if k in learn and learn[k] is None:
+                report.at(("learn", k), f"expected {_SINGLE[k]}, found null")
+        missing = [k for k in _SINGLE if k not in learn]
         if missing:
             report.at_key(
                 ("learn",),
