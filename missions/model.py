@@ -548,16 +548,18 @@ class LearnModel(QOptions):
     (``learners``)."""
 
     agent: Annotated[Name, Ref("agent")] | None = param(
-        None, "the agent that learns (a single learner; or give learners)"
+        None, "the agent that learns (a single learner; or give learners)", null=False
     )
     triggers: Annotated[list[Name], Field(min_length=1, max_length=16)] | None = param(
-        None, "the triggers that form the state, in bit order (first is the highest bit)"
+        None,
+        "the triggers that form the state, in bit order (first is the highest bit)",
+        null=False,
     )
     actions: Annotated[list[Name], Field(min_length=2)] | None = param(
-        None, "what it may run: assemblages or FSAs"
+        None, "what it may run: assemblages or FSAs", null=False
     )
     reward: Annotated[list[RewardItem], Field(min_length=1)] | None = param(
-        None, "the reward terms"
+        None, "the reward terms", null=False
     )
     learners: Annotated[dict[Name, Any], Field(min_length=1)] | None = param(
         None,

@@ -180,9 +180,30 @@ Location = Annotated[
 ClassRef = Annotated[str, Field(strict=True, min_length=1), Ref("class")]
 
 
-def param(default: Any = ..., description: str = "", unit: str | None = None, **kw: Any) -> Any:
-    """A parameter field with a description and an optional unit shown in docs and JSON Schema."""
-    extra = {"unit": unit} if unit else None
+def param(
+    default: Any = ...,
+    description: str = "",
+    unit: str | None = None,
+    *,
+    null: bool = True,
+    **kw: Any,
+) -> Any:
+    """A parameter field with a description and an optional unit shown in docs and JSON Schema.
+
+    ``null=False`` for a key that may be left out (default ``None``: not given) but, written,
+    must hold a value: the JSON Schema then has no ``null`` for it, as the checks refuse one."""
+    extra: Any = {"unit": unit} if unit else None
+    if not null:
+
+        def extra(schema: dict[str, Any]) -> None:
+            kept = [s for s in schema.pop("anyOf", ()) if s.get("type") != "null"]
+            if len(kept) == 1:
+                schema.update(kept[0])
+            elif kept:
+                schema["anyOf"] = kept
+            if unit:
+                schema["unit"] = unit
+
     return Field(default, description=description, json_schema_extra=extra, **kw)
 
 
