@@ -92,26 +92,28 @@ def tick_steps(
     pairs = list(zip(agents, controllers, strict=True))
     percept = world.percept
     command = world.command
+    begin_tick, step = world.begin_tick, world.step
     result: Outcome | None = None
     while world.tick < max_ticks:
-        world.begin_tick()
+        begin_tick()
         requested = False
         for ag, ctl in pairs:
             if ag.active:
-                p = percept(ag.index)
+                i = ag.index
+                p = percept(i)
                 v = ctl.act(p)
                 while v is None:  # it waits for a decision from outside
-                    yield ag.index
+                    yield i
                     v = ctl.act(p)
                 vx, vy = v
-                command(ag.index, vx, vy)
+                command(i, vx, vy)
                 if p.outbox:
                     requested = True
         if requested:
             world.apply_effects()
         if observer is not None:
             observer.on_tick(world)
-        world.step()
+        step()
         if world.ended is not None:
             ev = world.ended
             why = ev.details.get("reason") or "an effect ended the scenario"
