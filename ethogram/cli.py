@@ -1212,13 +1212,56 @@ def cmd_graph(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``ethogram`` command; returns the exit code."""
+    """Run the ``ethogram`` command; returns the exit code (in the command's own process, see
+    :func:`_exit_now`, the process may end here with it)."""
     if argv is None:  # the command's own process (see _StartUp)
         _StartUp.pause()
     try:
-        return _main(argv)
+        code = _main(argv)
     finally:
         _StartUp.over()
+    if argv is None:
+        _exit_now(code)
+    return code
+
+
+#: Modules whose presence means a process may still have work for the interpreter's exit:
+#: child processes, a recording stream, a cluster connection.
+_UNFINISHED = ("multiprocessing", "concurrent.futures", "subprocess", "ethogram.streams", "rerun")
+
+
+def _exit_now(code: int) -> None:
+    """End the command's own process with ``code`` once its work is done, without the
+    interpreter's teardown: it frees every module and object one by one (8 ms of a run's CPU,
+    13 ms of a learning session's; the system takes the memory back at once). The functions
+    registered with :mod:`atexit` run first, as at any exit, and the standard streams are
+    flushed. Only where the teardown has nothing else to finish: no thread but this one, no
+    child process or recording stream (none of :data:`_UNFINISHED` imported), no profiler or
+    tracer (a debugger, coverage, cProfile write their results after the program); anything
+    else returns, and the interpreter exits as usual."""
+    import threading
+
+    if (
+        sys.gettrace() is not None
+        or sys.getprofile() is not None
+        or any(m in sys.modules for m in _UNFINISHED)
+        or any(t is not threading.main_thread() for t in threading.enumerate())
+    ):
+        return
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except Exception:  # a closed pipe: the interpreter's exit says so, as it always did
+        return
+    import atexit
+
+    atexit._run_exitfuncs()  # run once: they are not run again if the interpreter exits
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except Exception:
+        return
+    os._exit(code)
 
 
 def _main(argv: Sequence[str] | None) -> int:

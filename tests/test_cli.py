@@ -293,16 +293,13 @@ def test_a_file_name_holding_a_line_break_keeps_each_message_on_one_line(
 def test_unrecorded_commands_leave_the_recording_stack_unloaded(tmp_path: Path, argv) -> None:
     """Without a recording, a command imports neither rerun nor numpy (the recording's writer
     needs them; a run does not): their import is most of a short command's start-up."""
-    code = (
-        "import sys\n"
+    code = (  # at exit: the command's own process ends in main (ethogram.cli: _exit_now)
+        "import atexit, sys\n"
         "from ethogram.cli import main\n"
-        f"sys.argv = ['ethogram', *{argv!r}]\n"
-        "try:\n"
-        "    main()\n"
-        "except SystemExit as e:\n"
-        "    assert not e.code, e.code\n"
         "stack = ('numpy', 'rerun', 'pyarrow', 'matplotlib')\n"
-        "print(sorted(m for m in stack if m in sys.modules))\n"
+        "atexit.register(lambda: print(sorted(m for m in stack if m in sys.modules)))\n"
+        f"sys.argv = ['ethogram', *{argv!r}]\n"
+        "sys.exit(main())\n"
     )
     p = subprocess.run(
         [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=HANG_S
@@ -366,6 +363,61 @@ def test_a_recordings_writer_forked_during_start_up_runs_its_collector(tmp_path:
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "writer-gc.txt").read_text() == "True"
     assert (tmp_path / "r.rrd").is_file()
+
+
+@pytest.mark.parametrize(
+    ("argv", "code"),
+    [
+        (["validate", "intercept"], 0),
+        (["validate", "nosuch"], 2),
+        (["run", "patrol", "--ticks", "3", "--no-record"], 0),
+    ],
+)
+@pytest.mark.parametrize("profiled", [False, True])
+def test_a_commands_own_process_ends_without_the_teardown(
+    tmp_path: Path, argv: list[str], code: int, profiled: bool
+) -> None:
+    """Its work done, a command's own process ends at once (ethogram.cli: _exit_now): its
+    output complete, its exit code kept, the atexit functions run, but not the teardown that
+    frees every object (an object's __del__ at exit shows it). Under a profiler or a tracer,
+    which write their results after the program, the interpreter exits as usual."""
+    script = (
+        "import atexit, os, sys, types\n"
+        "class Teardown:\n"
+        "    def __del__(self, write=os.write):\n"
+        "        write(1, b'teardown\\n')\n"
+        "def later():  # a module made after start-up (gc.freeze keeps what it made)\n"
+        "    print('atexit', flush=True)\n"
+        "    probe = sys.modules['probe'] = types.ModuleType('probe')\n"
+        "    probe.kept = Teardown()\n"
+        "atexit.register(later)\n"
+        f"if {profiled}:\n"
+        "    sys.setprofile(lambda *a: None)\n"
+        "from ethogram.cli import main\n"
+        f"sys.argv = ['ethogram', *{argv!r}]\n"
+        "sys.exit(main())\n"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=HANG_S,
+    )
+    assert p.returncode == code, p.stderr
+    out = p.stdout.splitlines()
+    assert out[-1] == ("teardown" if profiled else "atexit")
+    assert "atexit" in out
+    if argv[0] == "validate":
+        assert (
+            out[0].endswith(
+                ": ok, mission 'intercept': 2 agents, 4 triggers, 5 assemblages, 2 FSAs"
+            )
+            if code == 0
+            else "nosuch: 1 error" in p.stderr
+        )
+    else:
+        assert out[0].startswith("patrol (seed ") and "tick limit 3 reached" in out[0]
 
 
 def test_main_given_argv_leaves_the_callers_collector_alone() -> None:
