@@ -8,7 +8,7 @@ from typing import Any
 from ethogram.missions.loader import Mission
 from ethogram.missions.runtime import RunResult
 
-__all__ = ["experiment_table", "mission_summary", "run_summary"]
+__all__ = ["experiment_table", "listed_agents", "mission_summary", "run_summary"]
 
 
 def _plural(n: int, word: str) -> str:
@@ -45,11 +45,18 @@ def _event(e: dict[str, Any]) -> str:
     return f"{who}: {kind}"
 
 
-#: Up to this many agents a run's summary lists each agent's transitions; past it, a tally of
-#: the final states and the transitions, then the first of them (``--json`` has every agent).
+#: Up to this many agents a run's summary lists each agent's transitions and a recording
+#: labels and lanes each; past it (a crowd), a tally first and only the first
+#: ``LISTED_AGENTS // 2`` one by one (``--json`` and the recording's rows have every agent).
 LISTED_AGENTS = 12
 #: Up to this many events the summary lists each; past it, a tally by kind, then the first.
 LISTED_EVENTS = 30
+
+
+def listed_agents(n: int) -> int:
+    """How many of ``n`` agents are shown one by one (the first, in file order): all up to
+    :data:`LISTED_AGENTS`, else half that many."""
+    return n if n <= LISTED_AGENTS else LISTED_AGENTS // 2
 
 
 def run_summary(r: RunResult, dt: float) -> str:
@@ -62,9 +69,9 @@ def run_summary(r: RunResult, dt: float) -> str:
         "",
     ]
     agents = list(r.agents.items())
-    if len(agents) > LISTED_AGENTS:
+    if listed_agents(len(agents)) < len(agents):
         lines += _crowd(agents)
-        agents = agents[: LISTED_AGENTS // 2]
+        agents = agents[: listed_agents(len(agents))]
     width = max((len(n) for n, _ in agents), default=0)
     for name, a in agents:
         status = "destroyed" if not a.alive else ("stopped" if not a.active else "active")
@@ -128,7 +135,7 @@ def _crowd(agents: list[tuple[str, Any]]) -> list[str]:
     lines += [f"    {k:<{w}}  {n}" for k, n in taken.most_common(10)]
     if len(taken) > 10:
         lines.append(f"    ... and {_plural(len(taken) - 10, 'other transition')}")
-    lines += ["", f"the first {len(agents[: LISTED_AGENTS // 2])} agents"]
+    lines += ["", f"the first {listed_agents(len(agents))} agents"]
     return lines
 
 

@@ -112,3 +112,16 @@ def test_the_limits_the_mission_reference_quotes_are_the_code_s() -> None:
         f"holds at most {MAX_SESSIONS:,} sessions",
     ]
     assert [q for q in quoted if q not in text] == []
+
+
+def test_the_crowd_example_prints_what_viewing_shows() -> None:
+    """docs/examples/swarm.yaml runs as docs/viewing.md says: its tally and first agent."""
+    m = ethogram.load(DOCS / "examples" / "swarm.yaml")
+    assert len(m.model.agents) == 60
+    lines = run_summary(ethogram.run(m, seed=1), m.model.world.dt).splitlines()
+    page = (DOCS / "viewing.md").read_text()
+    assert "\n".join(lines[:19]) in page
+    assert [line for line in lines if line.startswith("... and")] == [
+        "... and 54 more agents (every agent: ethogram run --json)",
+        "... and 52 more events (every event: ethogram run --json)",
+    ]

@@ -242,3 +242,51 @@ def test_a_folder_names_its_recording(tmp_path: Path) -> None:
         find_recording(tmp_path / "empty")
     with pytest.raises(RecordingError, match="no such recording"):
         find_recording(tmp_path / "missing")
+
+
+# -- a crowd ----------------------------------------------------------------------------------
+def _crowd(n: int) -> str:
+    """A mission of ``n`` wanderers in a row, each a robot with a sensor."""
+    agents = "\n".join(
+        f"  a{i}: {{class: robot, start: [{2 + 2 * i}, 10], sensor: {{range: 4}}, fsa: roam}}"
+        for i in range(n)
+    )
+    return f"""\
+mission: crowd
+ticks: 20
+world: {{size: [{4 + 2 * n}, 20]}}
+agents:
+{agents}
+triggers:
+  CROWDED: {{use: Near, class: robot, distance: 1.5}}
+  LATE: {{use: Timeout, seconds: 1.0}}
+assemblages:
+  WANDER: {{use: Wander}}
+  AVOID: {{use: MoveAway, class: robot}}
+fsa:
+  roam:
+    start: WANDER
+    states:
+      WANDER: {{run: WANDER, go: [{{if: CROWDED or LATE, to: AVOID}}]}}
+      AVOID: {{run: AVOID, go: [{{if: not CROWDED, to: WANDER}}]}}
+"""
+
+
+def test_a_crowd_opens_on_its_first_agents_and_a_legend_by_fsa(tmp_path: Path) -> None:
+    """Past 12 agents the map labels, and the timelines show, only the first 6 (every agent's
+    rows are still recorded), and the legend names the agents by what runs them."""
+    (tmp_path / "crowd.yaml").write_text(_crowd(20))
+    path = tmp_path / "crowd.rrd"
+    ethogram.run(ethogram.load(tmp_path / "crowd.yaml"), record=path)
+    v = views(path)
+    states = v["FSA state of the first 6 of 20 agents"]
+    triggers = v["triggers of the first 6 of 20 agents (green: true)"]
+    assert states["query"] == [*(f"/fsa/a{i}" for i in range(6)), "/replay"]
+    assert triggers["query"] == [f"/triggers/a{i}/**" for i in range(6)]
+    legend = static(path, "/world/map/legend/texts", "Points2D:labels")
+    assert "a0 ... a19: 20 agents (FSA roam, a colour each)" in legend
+    assert not any(t.startswith("a1 (") for t in legend)
+    assert static(path, "/world/map/agents/a5/label", "Points2D:positions") is not None
+    assert static(path, "/world/map/agents/a6/label", "Points2D:positions") is None
+    ticks, _ = temporal(path, "/fsa/a19", "StateChange:state")
+    assert ticks  # the unlisted agents' rows are recorded all the same

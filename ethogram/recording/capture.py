@@ -42,6 +42,7 @@ from ethogram.recording.style import (
     text_height,
     u32,
 )
+from ethogram.report import listed_agents
 from ethogram.streams import Sink
 
 #: The heading mark's draw order: over the body's disc (rerun draws 2D points at 30, over
@@ -118,6 +119,8 @@ class RunRecorder:
         self.names = [a.name for a in self.world.agents]
         self.speeds = [a.spec.max_speed for a in self.world.agents]
         self.buffers = [AgentBuffer() for _ in self.names]
+        #: Per agent, whether the map labels it with its state (a crowd's first few only).
+        self.labelled = [i < listed_agents(len(self.names)) for i in range(len(self.names))]
         self.tick_offset = 0
         #: The runs the buffers hold: (first tick, scenario), in tick order.
         self._spans: list[tuple[int, int | None]] = []
@@ -227,15 +230,16 @@ class RunRecorder:
                 draw_order=_OVER_POINTS,  # on the disc (points are drawn over lines)
                 static=True,
             )
-            log(
-                f"{base}/label",
-                "Points2D",
-                positions=[[0, label_offset(i, r, u)]],
-                radii=[0.001],
-                colors=u32(c | 0xFF),
-                show_labels=True,
-                static=True,
-            )
+            if self.labelled[i]:
+                log(
+                    f"{base}/label",
+                    "Points2D",
+                    positions=[[0, label_offset(i, r, u)]],
+                    radii=[0.001],
+                    colors=u32(c | 0xFF),
+                    show_labels=True,
+                    static=True,
+                )
             if ag.spec.sensor is not None:
                 rng = ag.spec.sensor.range
                 ring = u32(c & 0xFFFFFF00 | 0x50)
@@ -473,8 +477,9 @@ class RunRecorder:
                 used = active_trigger_ids(c)
                 for trig in triggers:
                     trig.active = id(trig.trigger) in used
-            b.label_ticks.append(tick)
-            b.labels.append(f"{ag.name}: {state}")
+            if self.labelled[tr.index]:
+                b.label_ticks.append(tick)
+                b.labels.append(f"{ag.name}: {state}")
             rows = self._state_rows.setdefault(ag.name, ([], []))
             rows[0].append(tick)
             rows[1].append(state)
@@ -538,8 +543,9 @@ class RunRecorder:
         for tr in self._tracks:
             if not tr.agent.alive:
                 b = tr.buf
-                b.label_ticks.append(tick)
-                b.labels.append(f"{tr.agent.name}: destroyed")
+                if self.labelled[tr.index]:
+                    b.label_ticks.append(tick)
+                    b.labels.append(f"{tr.agent.name}: destroyed")
                 b.finals += (tick, ONLY_COMMAND, 0.0, 0.0)  # nothing to command
                 b.clears.append(tick)
         self._live = []

@@ -11,6 +11,7 @@ from ethogram.recording.behaviours import used_fsas, used_triggers
 from ethogram.recording.graphs import fsa_layouts
 from ethogram.recording.scene import legend_entries
 from ethogram.recording.style import BACKGROUND, legend_rows, text_height
+from ethogram.report import listed_agents
 
 # rerun.blueprint's names, as plain data: only ethogram.streams imports rerun
 from ethogram.streams import BLUEPRINT as rrb
@@ -36,6 +37,8 @@ class Plan:
     graph_sizes: tuple[tuple[float, float], ...] = ()
     #: the learners' schedules by name (``Learned.schedules``: a Q-learner's alpha, epsilon)
     schedules: tuple[str, ...] = ("alpha", "epsilon")
+    #: a crowd's agents whose lanes the timelines show (the first few; empty: every agent's)
+    lanes: tuple[str, ...] = ()
 
 
 def valued(seat: Any) -> bool:
@@ -46,7 +49,10 @@ def valued(seat: Any) -> bool:
 def plan_for(runtime: Any, session: Any = None) -> Plan:
     """The :class:`Plan` of a run's recording (or, with ``session``, a learning session's)."""
     used = used_fsas(runtime)
-    triggers = sum(len(used_triggers(c)) for c in runtime.controllers)
+    names = [a.name for a in runtime.world.agents]
+    shown = listed_agents(len(names))
+    lanes = tuple(names[:shown]) if shown < len(names) else ()
+    triggers = sum(len(used_triggers(c)) for c in runtime.controllers[:shown])
     lays = fsa_layouts(runtime)
     sizes = tuple((lays[f].width, lays[f].height) for f in used)
     if session is None:
@@ -59,6 +65,7 @@ def plan_for(runtime: Any, session: Any = None) -> Plan:
             ticks=ticks,
             legend=len(legend_entries(runtime)),
             graph_sizes=sizes,
+            lanes=lanes,
         )
     return Plan(
         tuple(runtime.spec.size),
@@ -84,6 +91,7 @@ def plan_for(runtime: Any, session: Any = None) -> Plan:
         ticks=int(session.ticks),
         legend=len(legend_entries(runtime)),
         graph_sizes=sizes,
+        lanes=lanes,
     )
 
 
@@ -124,19 +132,28 @@ def _run_views(plan: Plan, name: str | None = None) -> Any:
             start=rrb.TimeRangeBoundary.absolute(seq=0), end=rrb.TimeRangeBoundary.infinite()
         )
     )
+    # a crowd's timelines show its first agents' lanes (the others' are recorded: add them in
+    # the viewer)
+    some = f" of the first {len(plan.lanes)} of {plan.agents} agents" if plan.lanes else ""
     states = rrb.StateTimelineView(
         origin="/",
-        contents=["/fsa/**", "/replay"],
-        name="FSA state" + (" (and the replayed scenario)" if plan.learning else ""),
+        contents=[*([f"/fsa/{a}" for a in plan.lanes] or ["/fsa/**"]), "/replay"],
+        name="FSA state" + some + (" (and the replayed scenario)" if plan.learning else ""),
         time_view=whole,
     )
     triggers = rrb.StateTimelineView(
-        origin="/triggers", name="triggers (green: true)", time_view=whole
+        origin="/triggers",
+        contents=[f"/triggers/{a}/**" for a in plan.lanes] or None,
+        name="triggers" + some + " (green: true)",
+        time_view=whole,
     )
     # each timeline as tall as its lanes need; the graphs and the log get the rest (at least a
     # third of a 900-point-high window)
-    lanes = plan.agents + (1 if plan.learning else 0)
-    heights = [lanes * _LANE_PX + _TIMELINE_PX, max(plan.triggers, 1) * _LANE_PX + _TIMELINE_PX]
+    lanes = (len(plan.lanes) or plan.agents) + (1 if plan.learning else 0)
+    # (the triggers' no taller than eight lanes or the states' timeline: more scroll)
+    states_px = lanes * _LANE_PX + _TIMELINE_PX
+    triggers_px = min(plan.triggers, max(lanes, 8)) * _LANE_PX + _TIMELINE_PX
+    heights = [states_px, max(triggers_px, _LANE_PX + _TIMELINE_PX)]
     rest = max(280, 800 - sum(heights))
     # the graph panel's shape on a 1600 x 900 window: about 850 points wide, the rest high
     aspect = 850.0 / max(150.0, 800.0 * rest / (sum(heights) + rest) - 30.0)

@@ -32,6 +32,7 @@ from ethogram.recording.style import (
     text_height,
     u32,
 )
+from ethogram.report import listed_agents
 
 
 def log_grid(log: Log, w: float, h: float) -> None:
@@ -245,9 +246,22 @@ def legend_entries(runtime: Any) -> list[tuple[str, str, int]]:
     world = runtime.world
     colors = palette_colors(len(world.agents))
     out = []
-    for i, (ag, c) in enumerate(zip(world.agents, runtime.controllers, strict=True)):
-        kind = f"FSA {c.behaviour.name}" if isinstance(c.behaviour, FSA) else "learner"
-        out.append(("disc", f"{ag.name} ({kind})", int(colors[i])))
+    kinds = [
+        f"FSA {c.behaviour.name}" if isinstance(c.behaviour, FSA) else "learner"
+        for c in runtime.controllers
+    ]
+    if listed_agents(len(kinds)) == len(kinds):
+        for i, (ag, kind) in enumerate(zip(world.agents, kinds, strict=True)):
+            out.append(("disc", f"{ag.name} ({kind})", int(colors[i])))
+    else:  # a crowd: its agents by what runs them, the first one's colour for each
+        members: dict[str, list[int]] = {}
+        for i, kind in enumerate(kinds):
+            members.setdefault(kind, []).append(i)
+        for kind, idx in members.items():
+            names = [world.agents[i].name for i in idx]
+            which = names[0] if len(names) == 1 else f"{names[0]} ... {names[-1]}"
+            many = "" if len(names) == 1 else f": {len(names)} agents"
+            out.append(("disc", f"{which}{many} ({kind}, a colour each)", int(colors[idx[0]])))
     out.append(("arrow", f"command ({ARROW_SECONDS:g} s of travel)", TEXT))
     out += [("arrow", name, col) for name, col in schema_palette(runtime).items() if name != "stop"]
     out.append(("tick", "heading", 0xFFFFFFD0))
