@@ -313,25 +313,25 @@ def move_to_intercept(pr: InterceptParams, ctx: BuildContext) -> SchemaFn:
     (by_class, key), aim, speed = pr.selector(), pr.aim, pr.speed
     course = aim == "collision_course"
 
-    def aim_point(p: Percept) -> tuple[float, float] | None:
-        s = p.closest(key) if by_class else p.find(key)
-        if s is None:
-            return None
-        v = s.velocity
-        if v is None:
-            return None
-        vx, vy = v
-        vr = speed if speed is not None else p.max_speed
-        if course:
-            t = collision_course(p.x, p.y, vr, s.x, s.y, vx, vy)
-            return (s.x + vx * t, s.y + vy * t) if t is not None else None
-        ax, ay, ok = nearest_point_intercept(p.x, p.y, vr, s.x, s.y, vx, vy)
-        return (ax, ay) if ok else None
-
     seen: list[Any] = [-1, None]  # (stamp, aim point) of the last call, for the marker
 
     def f(p: Percept) -> Vector:
-        pt = aim_point(p)
+        pt: tuple[float, float] | None = None
+        s = p.closest(key) if by_class else p.find(key)
+        if s is not None:
+            # s.velocity, its per-tick cache read here (CanIntercept has mostly filled it)
+            v = s._vel if s._vel_tick == s.tick else s.velocity
+            if v is not None:
+                vx, vy = v
+                vr = speed if speed is not None else p.max_speed
+                if course:
+                    t = collision_course(p.x, p.y, vr, s.x, s.y, vx, vy)
+                    if t is not None:
+                        pt = (s.x + vx * t, s.y + vy * t)
+                else:
+                    ax, ay, ok = nearest_point_intercept(p.x, p.y, vr, s.x, s.y, vx, vy)
+                    if ok:
+                        pt = (ax, ay)
         seen[0] = p.stamp
         seen[1] = pt
         if pt is None:
@@ -341,7 +341,9 @@ def move_to_intercept(pr: InterceptParams, ctx: BuildContext) -> SchemaFn:
         return (dx / d, dy / d) if d > EPS else ZERO
 
     def marker(p: Percept) -> tuple[float, float] | None:
-        return seen[1] if seen[0] == p.stamp else aim_point(p)
+        if seen[0] != p.stamp:  # not run this tick: work the aim point out
+            f(p)
+        return seen[1]  # type: ignore[no-any-return]
 
     f.marker = marker  # type: ignore[attr-defined]
     return f
