@@ -912,7 +912,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
         _serve_until_interrupted(rec)
         return EXIT_OK
     width = _plain_width()
-    for seat in res.seats or [res]:
+    for seat, more in _listed_seats(res.seats or [res]):
         if len(res.seats) > 1:
             print(f"\nlearner {seat.learner}, agent {seat.agent}")
         text = policy_text(seat, width) if width is not None else None
@@ -923,10 +923,32 @@ def cmd_learn(args: argparse.Namespace) -> int:
 
             Console().print(policy_table(seat))
         print(learn_summary(seat))
+        if more:
+            print(
+                f"\n... and {more} more agent{'s' if more != 1 else ''} of learner "
+                f"{seat.learner} (every agent's table and summary: ethogram learn --json)"
+            )
     if path is not None:
         print(f"recording: {path}  (open it: ethogram view {path})")
     _serve_until_interrupted(rec)
     return EXIT_OK
+
+
+def _listed_seats(seats: Sequence[Any]) -> list[tuple[Any, int]]:
+    """The seats the learn command prints one by one, each with how many of its learner's
+    seats are left out after it: a team of more than ``report.LISTED_AGENTS`` agents (a crowd)
+    shows its first few, as a run's summary does."""
+    from ethogram.report import listed_agents
+
+    teams: dict[Any, list[Any]] = {}
+    for seat in seats:
+        teams.setdefault(getattr(seat, "learner", None), []).append(seat)
+    out: list[tuple[Any, int]] = []
+    for team in teams.values():
+        shown = listed_agents(len(team))
+        out += [(seat, 0) for seat in team[: shown - 1]]
+        out.append((team[shown - 1], len(team) - shown))
+    return out
 
 
 def _tell_what_was_kept(session: Any, failure: str | None = None) -> None:

@@ -207,3 +207,47 @@ def test_running_a_mission_with_a_learned_state_is_an_error_at_that_state(
         "its choice to learner 'engage': a learner chooses only in a learning session (ethogram "
         "learn), or after one in the exported policy.yaml (ethogram run OUT/policy.yaml)"
     ]
+
+
+def test_a_crowd_team_prints_its_first_agents(kit, tmp_path: Path) -> None:
+    """A team of more than 12 agents prints the first 6 seats, then says how many it left out
+    (--json has them all)."""
+    names = [f"b{i}" for i in range(14)]
+    agents = "\n".join(
+        f"  {n}: {{start: [{5 + 5 * i}, 50], fsa: idle}}" for i, n in enumerate(names)
+    )
+    (tmp_path / "team.yaml").write_text(
+        f"""\
+mission: team
+ticks: 20
+world: {{size: [100, 100]}}
+agents:
+{agents}
+triggers:
+  LATE: {{use: Timeout, seconds: 1.0}}
+assemblages:
+  GO: {{use: GoTo, goal: [95, 50]}}
+  STAY: {{use: Stop}}
+fsa:
+  idle: {{start: S, states: {{S: {{run: STAY, final: true}}}}}}
+learn:
+  scenarios: 2
+  ticks: 20
+  evaluate: 1
+  learners:
+    crowd:
+      agents: [{", ".join(names)}]
+      share: true
+      triggers: [LATE]
+      actions: [GO, STAY]
+      reward:
+        - {{action: GO, if: LATE, value: 1}}
+"""
+    )
+    r = run(kit, tmp_path, "team.yaml", "--out", "o", "--no-record")
+    assert r.returncode == 0, r.stderr
+    shown = [line for line in r.stdout.splitlines() if line.startswith("learner crowd, agent")]
+    assert shown == [f"learner crowd, agent b{i}" for i in range(6)]
+    assert "... and 8 more agents of learner crowd" in r.stdout
+    r = run(kit, tmp_path, "team.yaml", "--out", "j", "--no-record", "--json")
+    assert len(json.loads(r.stdout)["learners"]["crowd"]["agents"]) == 14
