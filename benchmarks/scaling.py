@@ -19,7 +19,11 @@ about ``--agent-ticks`` agent-ticks (at least ``--min-ticks`` ticks) timed in CP
 (``time.process_time``); the bare loop replays the same ticks in a fresh space. The two sides
 alternate which goes first, round by round, in this process; the figures are medians over
 ``--rounds`` rounds, the ratio the median of each round's framework time over its bare time (the
-two ran back to back). Building the runtime and resetting it are timed too (CPU).
+two ran back to back). Every size is built first; then each round times every size in turn
+(in order, then in reverse), so a slow spell of the machine falls on all sizes alike. The
+growth from 10 agents to the most is the median over the rounds of the two sizes' ratio in the
+round, printed with its spread and the bare loop's own growth. Building the runtime and
+resetting it are timed too (CPU).
 
     python benchmarks/scaling.py                          # 1, 10, 30, 100, 300, 1000 agents
     python benchmarks/scaling.py --agents 100 1000 --rounds 7 --json
@@ -170,54 +174,86 @@ def reset(rt: Runtime) -> None:
         c.reset()
 
 
-def measure(n: int, args: argparse.Namespace) -> dict[str, Any]:
-    """The benchmark at ``n`` agents."""
-    text = scaling_mission(n, args.area, args.coverage, args.seed, args.objects)
-    t = time.process_time()
-    mission = loads(text, f"scaling{n}")
-    load_s = time.process_time() - t
-    t = time.process_time()
-    rt = Runtime(mission, args.seed)
-    build_s = time.process_time() - t
-    ticks = max(args.min_ticks, args.agent_ticks // n)
-    warm = args.warmup
-    total = warm + ticks
-    world, ctls, end = rt.world, rt.controllers, rt.end_when
-    commands = Commands()
-    reset(rt)
-    if run_ticks(world, ctls, total, end_when=end, observer=commands).ticks != total:
-        raise SystemExit(f"{n} agents: the run ended early")
-    fw_s, bare_s, reset_s = [], [], []
-    for k in range(args.rounds):
+class Size:
+    """One size of the benchmark: its runtime, its commands for the bare loop, its timings."""
+
+    def __init__(self, n: int, args: argparse.Namespace) -> None:
+        self.n = n
+        text = scaling_mission(n, args.area, args.coverage, args.seed, args.objects)
+        t = time.process_time()
+        mission = loads(text, f"scaling{n}")
+        self.load_s = time.process_time() - t
+        t = time.process_time()
+        self.rt = Runtime(mission, args.seed)
+        self.build_s = time.process_time() - t
+        self.ticks = max(args.min_ticks, args.agent_ticks // n)
+        self.warm = args.warmup
+        self.commands = Commands()
+        reset(self.rt)
+        total = self.warm + self.ticks
+        rt = self.rt
+        if (
+            run_ticks(
+                rt.world, rt.controllers, total, end_when=rt.end_when, observer=self.commands
+            ).ticks
+            != total
+        ):
+            raise SystemExit(f"{n} agents: the run ended early")
+        self.fw_s: list[float] = []
+        self.bare_s: list[float] = []
+        self.reset_s: list[float] = []
+
+    def round(self, k: int) -> None:
+        """Time both sides once, back to back (which goes first alternates with ``k``)."""
+        rt, warm = self.rt, self.warm
+        world, ctls, end = rt.world, rt.controllers, rt.end_when
         for side in ("fw", "bare") if k % 2 == 0 else ("bare", "fw"):
             if side == "bare":
-                bare_s.append(bare_run(world, commands.ticks, warm))
+                self.bare_s.append(bare_run(world, self.commands.ticks, warm))
                 continue
             t = time.process_time()
             reset(rt)
-            reset_s.append(time.process_time() - t)
+            self.reset_s.append(time.process_time() - t)
             run_ticks(world, ctls, warm, end_when=end)
             t = time.process_time()
-            run_ticks(world, ctls, total, end_when=end)
-            fw_s.append(time.process_time() - t)
-    fw, br = statistics.median(fw_s), statistics.median(bare_s)
-    # Each round's two sides ran back to back: their ratio cancels the machine's drifting load
-    # better than the ratio of the medians does.
-    ratio = statistics.median(f / b for f, b in zip(fw_s, bare_s, strict=True))
-    return {
-        "agents": n,
-        "obstacles": len(world.statics),
-        "ticks": ticks,
-        "framework_ticks_per_s": round(ticks / fw, 1),
-        "framework_us_per_agent_tick": round(fw / ticks / n * 1e6, 2),
-        "bare_ticks_per_s": round(ticks / br, 1),
-        "bare_us_per_agent_tick": round(br / ticks / n * 1e6, 2),
-        "ratio": round(ratio, 2),
-        "load_s": round(load_s, 3),
-        "build_s": round(build_s, 3),
-        "reset_s": round(statistics.median(reset_s), 3),
-        "rounds": args.rounds,
-    }
+            run_ticks(world, ctls, warm + self.ticks, end_when=end)
+            self.fw_s.append(time.process_time() - t)
+
+    def us_per_agent_tick(self, k: int) -> float:
+        """Round ``k``'s framework time per agent-tick (us)."""
+        return self.fw_s[k] / self.ticks / self.n * 1e6
+
+    def row(self, rounds: int) -> dict[str, Any]:
+        fw, br = statistics.median(self.fw_s), statistics.median(self.bare_s)
+        ticks, n = self.ticks, self.n
+        # Each round's two sides ran back to back: their ratio cancels the machine's drifting
+        # load better than the ratio of the medians does.
+        ratio = statistics.median(f / b for f, b in zip(self.fw_s, self.bare_s, strict=True))
+        return {
+            "agents": n,
+            "obstacles": len(self.rt.world.statics),
+            "ticks": ticks,
+            "framework_ticks_per_s": round(ticks / fw, 1),
+            "framework_us_per_agent_tick": round(fw / ticks / n * 1e6, 2),
+            "bare_ticks_per_s": round(ticks / br, 1),
+            "bare_us_per_agent_tick": round(br / ticks / n * 1e6, 2),
+            "ratio": round(ratio, 2),
+            "load_s": round(self.load_s, 3),
+            "build_s": round(self.build_s, 3),
+            "reset_s": round(statistics.median(self.reset_s), 3),
+            "rounds": rounds,
+        }
+
+
+def measure(ns: list[int], args: argparse.Namespace) -> list[Size]:
+    """The benchmark at each of ``ns`` agents: every size is built first, then each round
+    times every size in turn (in order, then in reverse, round by round), so that a slow
+    spell of the machine falls on all sizes alike rather than on one."""
+    sizes = [Size(n, args) for n in ns]
+    for k in range(args.rounds):
+        for size in sizes if k % 2 == 0 else sizes[::-1]:
+            size.round(k)
+    return sizes
 
 
 def drive(side: str, n: int, ticks: int, args: argparse.Namespace, commands: str) -> None:
@@ -332,7 +368,6 @@ def main(argv: list[str] | None = None) -> int:
                     flush=True,
                 )
         return 0
-    rows = []
     if not args.json:
         print(
             f"wander/avoid at {args.area:g} m² per agent, {args.coverage:.0%} obstacles"
@@ -344,9 +379,10 @@ def main(argv: list[str] | None = None) -> int:
             f"{'bare ticks/s':>13} {'bare us/a-t':>12} {'ratio':>6} "
             f"{'build s':>8} {'reset s':>8}"
         )
-    for n in args.agents:
-        row = measure(n, args)
-        rows.append(row)
+    sizes = measure(args.agents, args)
+    rows = [size.row(args.rounds) for size in sizes]
+    for row in rows:
+        n = row["agents"]
         if args.json:
             print(json.dumps(row), flush=True)
         else:
@@ -357,14 +393,21 @@ def main(argv: list[str] | None = None) -> int:
                 f"{row['build_s']:>8.3f} {row['reset_s']:>8.3f}",
                 flush=True,
             )
-    if not args.json and len(rows) > 1:
-        by_n = {r["agents"]: r for r in rows}
-        if 10 in by_n and max(by_n) > 10:
-            top = max(by_n)
-            growth = (
-                by_n[top]["framework_us_per_agent_tick"] / by_n[10]["framework_us_per_agent_tick"]
-            )
-            print(f"\nus per agent-tick, {top} agents / 10 agents: {growth:.2f}x")
+    by_n = {s.n: s for s in sizes}
+    if not args.json and 10 in by_n and max(by_n) > 10:
+        top, ten = by_n[max(by_n)], by_n[10]
+        # the two sizes' timings of one round ran minutes apart at most: their ratio, round by
+        # round, is less moved by the machine than the ratio of the medians
+        growth = [top.us_per_agent_tick(k) / ten.us_per_agent_tick(k) for k in range(args.rounds)]
+        bare = [
+            (top.bare_s[k] / top.ticks / top.n) / (ten.bare_s[k] / ten.ticks / ten.n)
+            for k in range(args.rounds)
+        ]
+        print(
+            f"\nus per agent-tick, {top.n} agents / 10 agents: {statistics.median(growth):.2f}x "
+            f"(median of the rounds, {min(growth):.2f}x to {max(growth):.2f}x; the bare loop's "
+            f"{statistics.median(bare):.2f}x)"
+        )
     return 0
 
 
