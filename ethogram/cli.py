@@ -1261,13 +1261,12 @@ def _exit_now(code: int) -> None:
     child process or recording stream (none of :data:`_UNFINISHED` imported), no profiler or
     tracer (a debugger, coverage, cProfile write their results after the program); anything
     else returns, and the interpreter exits as usual."""
-    import threading
-
+    threading = sys.modules.get("threading")  # not imported: no thread was started with it
     if (
         sys.gettrace() is not None
         or sys.getprofile() is not None
         or any(m in sys.modules for m in _UNFINISHED)
-        or any(t is not threading.main_thread() for t in threading.enumerate())
+        or (threading is not None and threading.active_count() > 1)
     ):
         return
     try:

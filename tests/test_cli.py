@@ -373,14 +373,15 @@ def test_a_recordings_writer_forked_during_start_up_runs_its_collector(tmp_path:
         (["run", "patrol", "--ticks", "3", "--no-record"], 0),
     ],
 )
-@pytest.mark.parametrize("profiled", [False, True])
+@pytest.mark.parametrize("other", [None, "profiler", "thread"])
 def test_a_commands_own_process_ends_without_the_teardown(
-    tmp_path: Path, argv: list[str], code: int, profiled: bool
+    tmp_path: Path, argv: list[str], code: int, other: str | None
 ) -> None:
     """Its work done, a command's own process ends at once (ethogram.cli: _exit_now): its
     output complete, its exit code kept, the atexit functions run, but not the teardown that
     frees every object (an object's __del__ at exit shows it). Under a profiler or a tracer,
-    which write their results after the program, the interpreter exits as usual."""
+    which write their results after the program, or with another thread still running, the
+    interpreter exits as usual."""
     script = (
         "import atexit, os, sys, types\n"
         "class Teardown:\n"
@@ -391,8 +392,11 @@ def test_a_commands_own_process_ends_without_the_teardown(
         "    probe = sys.modules['probe'] = types.ModuleType('probe')\n"
         "    probe.kept = Teardown()\n"
         "atexit.register(later)\n"
-        f"if {profiled}:\n"
+        f"if {other == 'profiler'}:\n"
         "    sys.setprofile(lambda *a: None)\n"
+        f"if {other == 'thread'}:\n"
+        "    import threading, time\n"
+        "    threading.Thread(target=time.sleep, args=(0.5,)).start()\n"
         "from ethogram.cli import main\n"
         f"sys.argv = ['ethogram', *{argv!r}]\n"
         "sys.exit(main())\n"
@@ -406,7 +410,7 @@ def test_a_commands_own_process_ends_without_the_teardown(
     )
     assert p.returncode == code, p.stderr
     out = p.stdout.splitlines()
-    assert out[-1] == ("teardown" if profiled else "atexit")
+    assert out[-1] == ("teardown" if other else "atexit")
     assert "atexit" in out
     if argv[0] == "validate":
         assert (
