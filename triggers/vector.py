@@ -6,7 +6,7 @@ Bit order is the list's order, high to low, as the paper writes its states: for
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from ethogram.sim.percept import Percept
 from ethogram.triggers.base import Trigger
@@ -17,7 +17,7 @@ __all__ = ["TriggerVector"]
 class TriggerVector:
     """Ordered named triggers evaluated together into an integer state ``0 .. 2**k - 1``."""
 
-    __slots__ = ("_items", "names", "triggers")
+    __slots__ = ("_items", "bits", "names", "triggers")
 
     def __init__(self, names: Sequence[str], triggers: Sequence[Trigger]) -> None:
         if len(names) != len(triggers):
@@ -27,6 +27,15 @@ class TriggerVector:
         #: Each trigger, and whether it caches its calls as the base class does (so :meth:`bits`
         #: reads its cache, or evaluates it, without the frame of its ``__call__``).
         self._items = tuple((t, type(t).__call__ is Trigger.__call__) for t in self.triggers)
+        #: ``bits(p)``: this tick's state, the first trigger the highest bit (every trigger
+        #: called as ``t(p)`` would: :meth:`Trigger.__call__`'s per-tick cache, inline). Two
+        #: triggers that cache as the base class does, the paper's state, are read written
+        #: out (:func:`_bits2`); any other vector in a loop (:meth:`_bits`).
+        self.bits: Callable[[Percept], int] = (
+            _bits2(*self.triggers)
+            if len(self._items) == 2 and all(c for _, c in self._items)
+            else self._bits
+        )
 
     def __len__(self) -> int:
         return len(self.triggers)
@@ -36,9 +45,8 @@ class TriggerVector:
         """The number of states, ``2**k``."""
         return 1 << len(self.triggers)
 
-    def bits(self, p: Percept) -> int:
-        """This tick's state: the first trigger is the highest bit. (Every trigger is called
-        as ``t(p)`` would: :meth:`Trigger.__call__`'s per-tick cache, inline.)"""
+    def _bits(self, p: Percept) -> int:
+        """:attr:`bits` in a loop over the triggers."""
         b = 0
         stamp = p.stamp
         for t, cached in self._items:
@@ -65,3 +73,26 @@ class TriggerVector:
     def reset(self, p: Percept) -> None:
         for t in self.triggers:
             t.reset(p)
+
+
+def _bits2(t0: Trigger, t1: Trigger) -> Callable[[Percept], int]:
+    """:meth:`TriggerVector._bits` for two triggers that cache as :class:`Trigger` does, the
+    loop written out: the same evaluations in the same order, the same state."""
+
+    def bits2(p: Percept) -> int:
+        stamp = p.stamp
+        if t0._tick == stamp:
+            v0 = t0._value
+        else:
+            v0 = t0.evaluate(p)
+            t0._tick = stamp
+            t0._value = v0
+        if t1._tick == stamp:
+            v1 = t1._value
+        else:
+            v1 = t1.evaluate(p)
+            t1._tick = stamp
+            t1._value = v1
+        return (2 if v0 else 0) | (1 if v1 else 0)
+
+    return bits2
