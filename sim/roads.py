@@ -33,6 +33,10 @@ class RoadPoint(NamedTuple):
     at_end: bool
 
 
+_hypot = math.hypot
+#: nearest_on_segment's test of a degenerate segment, and what counts as a finite distance.
+_EPS2, _FAR = EPS * EPS, math.inf - EPS
+
 #: :meth:`Road.nearest`'s plain tuple: a :class:`RoadPoint`'s fields.
 _Located = tuple[float, float, float, float, float, float, bool]
 
@@ -50,6 +54,9 @@ class Road:
     _lengths: tuple[float, ...] = field(default=(), repr=False, compare=False)
     #: Per segment: its ends, unit tangent, length and arc length at its start.
     _segments: tuple[tuple[float, ...], ...] = field(default=(), repr=False, compare=False)
+    #: A straight road's one segment as :meth:`nearest` reads it: its ends, their difference
+    #: and its squared length, unit tangent, length and arc length at its start (else None).
+    _line: tuple[float, ...] | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # A repeated point is a zero-length segment with no direction of its own: drop it, so
@@ -72,6 +79,11 @@ class Road:
             tx, ty = ((bx - ax) / seg, (by - ay) / seg) if seg > EPS else (1.0, 0.0)
             segments.append((ax, ay, bx, by, tx, ty, seg, cum[i]))
         object.__setattr__(self, "_segments", tuple(segments))
+        if len(segments) == 1:
+            ax, ay, bx, by, tx, ty, seg, along = segments[0]
+            ex, ey = bx - ax, by - ay
+            line = (ax, ay, bx, by, ex, ey, ex * ex + ey * ey, tx, ty, seg, along)
+            object.__setattr__(self, "_line", line)
 
     @property
     def length(self) -> float:
@@ -89,14 +101,11 @@ class Road:
     def nearest(self, px: float, py: float) -> _Located:
         """:meth:`locate`'s answer as a plain tuple ``(qx, qy, distance, tx, ty, along,
         at_end)``, for the tick path."""
-        segments = self._segments
-        hypot = math.hypot
-        if len(segments) == 1:  # a straight road: the loop below, without the loop
-            ax, ay, bx, by, tx, ty, seg, along = segments[0]
+        line = self._line
+        if line is not None:  # a straight road: the loop below, without the loop
+            ax, ay, bx, by, ex, ey, ll, tx, ty, seg, along = line
             # nearest_on_segment(px, py, ax, ay, bx, by), inline (the tick path's)
-            ex, ey = bx - ax, by - ay
-            ll = ex * ex + ey * ey
-            if ll < EPS * EPS:
+            if ll < _EPS2:
                 qx, qy, s = ax, ay, 0.0
             else:
                 s = ((px - ax) * ex + (py - ay) * ey) / ll
@@ -106,10 +115,12 @@ class Road:
                     qx, qy, s = bx, by, 1.0
                 else:
                     qx, qy = ax + s * ex, ay + s * ey
-            d = hypot(px - qx, py - qy)
-            if d < math.inf - EPS:
+            d = _hypot(px - qx, py - qy)
+            if d < _FAR:
                 return (qx, qy, d, tx, ty, along + s * seg, s >= 1.0)
             return (ax, ay, math.inf, tx, ty, along + 0.0 * seg, False)
+        segments = self._segments
+        hypot = _hypot
         best_d = math.inf
         best_q = (segments[0][0], segments[0][1])
         best_i, best_s = 0, 0.0
