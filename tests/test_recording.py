@@ -259,6 +259,7 @@ def test_a_tick_cut_short_leaves_a_recording_of_the_ticks_before(tmp_path: Path)
 
     from ethogram.missions.runtime import Runtime
     from ethogram.recording import RunRecorder, open_stream
+    from ethogram.recording.rows import ROW
 
     m = ethogram.load("intercept")
     for name, cut in (("whole", False), ("cut", True)):
@@ -272,6 +273,8 @@ def test_a_tick_cut_short_leaves_a_recording_of_the_ticks_before(tmp_path: Path)
             for b in rec.buffers:
                 b.comp += (0.5, 0.5, 1.0, 0.0)
                 b.mark += (10.0, 20.0)
+                # a new stretch's first tick, interrupted before its row (a replay's start)
+                b.stretches += (result.ticks + 5, len(b.rows) // ROW)
                 b.label_ticks.append(result.ticks)  # a label's tick, not its text
                 b.names_ticks.append(result.ticks)
             rec._triggers[0][0].ticks.append(result.ticks)
@@ -573,8 +576,8 @@ def test_ctrl_c_leaves_a_readable_recording(tmp_path: Path) -> None:
         time.sleep(0.05)
     # as a terminal does: to the whole process group, the recording's writer process too
     os.killpg(p.pid, signal.SIGINT)
-    p.communicate(timeout=HANG_S)
-    assert p.returncode == 130
+    _, err = p.communicate(timeout=HANG_S)
+    assert p.returncode == 130, err
     path = tmp_path / "o" / "learning.rrd"
     rows = sum(
         c.to_record_batch().num_rows

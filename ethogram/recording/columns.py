@@ -123,7 +123,7 @@ def run_columns(batch: RunBatch) -> list[tuple[str, Index, str, dict[str, Any], 
 def _align(batch: RunBatch) -> None:
     """Cut the parallel columns of each kind of row to the shortest, in place: a Ctrl-C between
     two appends of one row leaves one longer than the other (vectors and aim points no row
-    refers to are left out where they are used)."""
+    refers to are left out where they are used), or a stretch of ticks with no row yet."""
 
     def cut(*columns: list) -> None:
         n = min(len(c) for c in columns)
@@ -133,6 +133,11 @@ def _align(batch: RunBatch) -> None:
     for _, _, b in batch.agents:
         cut(b.label_ticks, b.labels)
         cut(b.names_ticks, b.names, b.gains)
+        # a stretch begun by a tick that was cut before this agent's row (its first row past
+        # the last one): a new run's first tick, interrupted
+        st, rows = b.stretches, len(b.rows) // ROW
+        while st and st[-1] >= rows:
+            del st[-2:]
     for ticks, states in batch.states.values():
         cut(ticks, states)
     for _, ticks, values in batch.triggers:
