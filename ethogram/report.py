@@ -59,6 +59,11 @@ def listed_agents(n: int) -> int:
     return n if n <= LISTED_AGENTS else LISTED_AGENTS // 2
 
 
+def _status(a: Any) -> str:
+    """How an agent ended: ``active``, ``stopped`` or ``destroyed``."""
+    return "destroyed" if not a.alive else ("stopped" if not a.active else "active")
+
+
 def run_summary(r: RunResult, dt: float) -> str:
     """The run in a few lines: outcome, then each agent's transitions, then the events. A run
     of more than :data:`LISTED_AGENTS` agents (or :data:`LISTED_EVENTS` events) gets a tally
@@ -74,10 +79,9 @@ def run_summary(r: RunResult, dt: float) -> str:
         agents = agents[: listed_agents(len(agents))]
     width = max((len(n) for n, _ in agents), default=0)
     for name, a in agents:
-        status = "destroyed" if not a.alive else ("stopped" if not a.active else "active")
         x, y = a.position
         lines.append(
-            f"{name:<{width}}  final state {a.final_state}  ({status}; travelled "
+            f"{name:<{width}}  final state {a.final_state}  ({_status(a)}; travelled "
             f"{a.distance:.1f} m; at {x:.1f}, {y:.1f})"
         )
         for t in a.transitions:
@@ -89,11 +93,8 @@ def run_summary(r: RunResult, dt: float) -> str:
     if len(agents) < len(r.agents):
         more = len(r.agents) - len(agents)
         lines.append(f"... and {_plural(more, 'more agent')} (every agent: ethogram run --json)")
-    events = [
-        e
-        for e in r.events
-        if not (e["kind"] == "end_scenario" and any(x["kind"] == "detonate" for x in r.events))
-    ]
+    detonated = any(e["kind"] == "detonate" for e in r.events)  # it says who ended the run
+    events = [e for e in r.events if not (detonated and e["kind"] == "end_scenario")]
     if events:
         listed = events if len(events) <= LISTED_EVENTS else events[: LISTED_EVENTS // 2]
         if len(listed) < len(events):
@@ -114,9 +115,7 @@ def run_summary(r: RunResult, dt: float) -> str:
 def _crowd(agents: list[tuple[str, Any]]) -> list[str]:
     """A tally of many agents: how many ended how, in which final state, how far they went,
     and which transitions they took how often."""
-    status = Counter(
-        "destroyed" if not a.alive else ("stopped" if not a.active else "active") for _, a in agents
-    )
+    status = Counter(_status(a) for _, a in agents)
     dist = sorted(a.distance for _, a in agents)
     lines = [
         f"{_plural(len(agents), 'agent')}: "
